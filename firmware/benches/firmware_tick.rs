@@ -1,0 +1,2 @@
+//! Firmware cost per tick (being written).
+fn main() {}

@@ -1,0 +1,2 @@
+//! `swarmdeck`: the one binary of the project.
+fn main() {}

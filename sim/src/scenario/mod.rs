@@ -1,0 +1,1 @@
+//! The paper's flights as scripted, scored scenarios.
