@@ -1,1 +1,85 @@
 //! The paper's flights as scripted, scored scenarios.
+
+mod report;
+
+pub use report::{ScenarioEvent, ScenarioReport, TraceSample};
+
+/// Which controller preset flies the scenario.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Controller {
+    /// The paper's law exactly as published.
+    Paper,
+    /// The paper's law with this project's fixes and tuning.
+    Full,
+}
+
+/// The scenarios.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ScenarioName {
+    /// Take off to 0.6 m, hold 20 s, land.
+    Hover,
+    /// Four 1 m steps forming a square, 5 s each, at 0.6 m.
+    Step,
+    /// A scripted stick profile moving the setpoint at up to 1.5 m/s for 30 s.
+    Manual,
+    /// Descend onto a 0.5 m box; detect the landing and stop the motors.
+    Landing,
+    /// Gentle pushes from different directions during hover.
+    Collision,
+}
+
+impl ScenarioName {
+    /// All scenarios.
+    pub const ALL: [Self; 5] = [Self::Hover, Self::Step, Self::Manual, Self::Landing, Self::Collision];
+
+    /// The CLI name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Hover => "hover",
+            Self::Step => "step",
+            Self::Manual => "manual",
+            Self::Landing => "landing",
+            Self::Collision => "collision",
+        }
+    }
+
+    /// Parses a CLI name.
+    pub fn parse(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|s| s.name() == name)
+    }
+}
+
+/// Options of a scenario run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ScenarioConfig {
+    /// RNG seed: the same seed gives the same run.
+    pub seed: u64,
+    /// Number of drones (each flies the same script, offset on a grid).
+    pub drones: usize,
+    /// Tilt of the mocap frame against gravity [deg].
+    pub mocap_tilt_deg: f32,
+    /// Controller preset.
+    pub controller: Controller,
+}
+
+impl Default for ScenarioConfig {
+    fn default() -> Self {
+        Self { seed: 1, drones: 1, mocap_tilt_deg: 0.0, controller: Controller::Full }
+    }
+}
+
+/// Runs one scenario to the end and scores it.
+pub fn run(name: ScenarioName, config: &ScenarioConfig) -> ScenarioReport {
+    // Being written: the scripts land with the firmware's closed loop.
+    ScenarioReport {
+        scenario: name.name().into(),
+        seed: config.seed,
+        controller: match config.controller {
+            Controller::Paper => "paper".into(),
+            Controller::Full => "full".into(),
+        },
+        drones: config.drones,
+        mocap_tilt_deg: config.mocap_tilt_deg,
+        ..ScenarioReport::default()
+    }
+}
