@@ -1,1 +1,381 @@
-fn main() {}
+//! `cargo xtask`: the commands a human or CI runs.
+//!
+//! - `cargo xtask test`: everything CI checks, in order, failing fast.
+//! - `cargo xtask run [-- ARGS]`: builds the `swarmdeck` binary (release) and runs it with ARGS.
+//! - `cargo xtask bench-peers [OUT]`: our simulator's throughput side by side with peer simulators.
+//!
+//! Only std and anyhow: this crate must build before anything else works.
+
+use std::env;
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, bail};
+
+/// Bare-metal target of the Crazyflie 2.x (STM32F405, Cortex-M4F).
+const FIRMWARE_TARGET: &str = "thumbv7em-none-eabihf";
+
+/// The peer benchmark harness, relative to the workspace root (outside this repository).
+const PEERS_SCRIPT: &str = "../shared/bench/peers/bench_peers.sh";
+
+/// Default `OURS_CMD` for the peer benchmark; `{N}` is replaced by the harness.
+const OURS_CMD: &str = "target/release/swarmdeck bench sim --drones {N} --secs 5";
+
+const USAGE: &str = "\
+usage: cargo xtask <command>
+
+commands:
+  test               everything CI checks (fmt, clippy, firmware build, tests, benches compile)
+  run [-- ARGS]      build the swarmdeck binary (release) and run it with ARGS
+  bench-peers [OUT]  build release, then run ../shared/bench/peers/bench_peers.sh with our
+                     simulator in the same run (OUT defaults to out/bench-peers.jsonl;
+                     SETS, PEERS, OURS_NS etc. are passed through to the script)
+";
+
+fn main() -> ExitCode {
+    match real_main() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(err) => {
+            eprintln!("xtask: error: {err:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn real_main() -> Result<()> {
+    let mut args = env::args_os().skip(1);
+    let Some(command) = args.next() else {
+        eprint!("{USAGE}");
+        bail!("no command given");
+    };
+    let rest: Vec<OsString> = args.collect();
+    match command.to_str() {
+        Some("test") => {
+            if !rest.is_empty() {
+                bail!("`test` takes no arguments");
+            }
+            test()
+        }
+        Some("run") => run(&rest),
+        Some("bench-peers") => bench_peers(&rest),
+        Some("help" | "-h" | "--help") => {
+            print!("{USAGE}");
+            Ok(())
+        }
+        _ => {
+            eprint!("{USAGE}");
+            bail!("unknown command {command:?}");
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// test
+// ---------------------------------------------------------------------------------------------
+
+/// One step of `cargo xtask test`.
+struct Step {
+    /// What is printed before and after the step.
+    name: &'static str,
+    /// How the step runs.
+    action: Action,
+}
+
+/// What a step does.
+enum Action {
+    /// `cargo ARGS` in the workspace root.
+    Cargo(&'static [&'static str]),
+    /// Any other program with its arguments.
+    #[allow(dead_code, reason = "for later steps: browser tests, Python interop")]
+    Program(&'static str, &'static [&'static str]),
+    /// Rust code.
+    Func(fn() -> Result<()>),
+}
+
+/// Everything CI checks, in order. Add later steps (browser tests, fuzzing, interop) here.
+fn test_steps() -> Vec<Step> {
+    vec![
+        Step {
+            name: "rustup targets",
+            action: Action::Func(ensure_targets),
+        },
+        Step {
+            name: "rustfmt",
+            action: Action::Cargo(&["fmt", "--all", "--", "--check"]),
+        },
+        Step {
+            name: "clippy",
+            action: Action::Cargo(&[
+                "clippy",
+                "--workspace",
+                "--all-targets",
+                "--",
+                "-D",
+                "warnings",
+            ]),
+        },
+        Step {
+            name: "firmware bare-metal build",
+            action: Action::Cargo(&[
+                "build",
+                "-p",
+                "swarmdeck-firmware",
+                "--target",
+                FIRMWARE_TARGET,
+                "--release",
+            ]),
+        },
+        Step {
+            name: "tests",
+            action: Action::Cargo(&["test", "--workspace"]),
+        },
+        Step {
+            name: "benches compile",
+            action: Action::Cargo(&["bench", "--workspace", "--no-run"]),
+        },
+        // Later: web (wasm32 clippy + build), browser tests (tests/e2e), fuzz smoke runs,
+        // interop with the stock Python client.
+    ]
+}
+
+fn test() -> Result<()> {
+    let steps = test_steps();
+    let total = steps.len();
+    let started = Instant::now();
+    let mut timings = Vec::with_capacity(total);
+    for (i, step) in steps.iter().enumerate() {
+        eprintln!("\n==> [{}/{total}] {}", i + 1, step.name);
+        let step_started = Instant::now();
+        let result = match &step.action {
+            Action::Cargo(args) => run_status(cargo().args(*args)),
+            Action::Program(program, args) => run_status(Command::new(program).args(*args)),
+            Action::Func(f) => f(),
+        };
+        let took = step_started.elapsed();
+        if let Err(err) = result {
+            eprintln!(
+                "==> [{}/{total}] {} FAILED after {}",
+                i + 1,
+                step.name,
+                fmt_duration(took)
+            );
+            return Err(err.context(format!("step `{}` failed", step.name)));
+        }
+        eprintln!(
+            "==> [{}/{total}] {} ok ({})",
+            i + 1,
+            step.name,
+            fmt_duration(took)
+        );
+        timings.push((step.name, took));
+    }
+    eprintln!(
+        "\n==> all {total} steps passed in {}",
+        fmt_duration(started.elapsed())
+    );
+    for (name, took) in timings {
+        eprintln!("    {:>8}  {name}", fmt_duration(took));
+    }
+    Ok(())
+}
+
+/// Installs the bare-metal target (idempotent); without rustup, checks it is in the sysroot.
+fn ensure_targets() -> Result<()> {
+    let mut rustup = Command::new("rustup");
+    rustup.args(["target", "add", FIRMWARE_TARGET]);
+    match run_status(&mut rustup) {
+        Ok(()) => Ok(()),
+        Err(err) if which("rustup").is_none() => {
+            let out = Command::new(env::var_os("RUSTC").unwrap_or_else(|| "rustc".into()))
+                .args(["--print", "sysroot"])
+                .output()
+                .context("running `rustc --print sysroot`")?;
+            let sysroot = PathBuf::from(String::from_utf8_lossy(&out.stdout).trim());
+            let lib = sysroot.join("lib/rustlib").join(FIRMWARE_TARGET);
+            if lib.is_dir() {
+                eprintln!(
+                    "rustup not found; {FIRMWARE_TARGET} is already in {}",
+                    sysroot.display()
+                );
+                Ok(())
+            } else {
+                Err(err.context(format!(
+                    "rustup not found and target {FIRMWARE_TARGET} is not installed in {}",
+                    sysroot.display()
+                )))
+            }
+        }
+        Err(err) => Err(err),
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// run
+// ---------------------------------------------------------------------------------------------
+
+fn run(args: &[OsString]) -> Result<()> {
+    // `cargo xtask run -- ARGS` passes `--` through on some cargo versions; drop it.
+    let args = match args.first() {
+        Some(first) if first == "--" => &args[1..],
+        _ => args,
+    };
+    build_frontend()?;
+    let binary = build_server_release()?;
+    eprintln!("==> {} {}", binary.display(), display_args(args));
+    let status = Command::new(&binary)
+        .args(args)
+        .status()
+        .with_context(|| format!("starting {}", binary.display()))?;
+    if !status.success() {
+        // The binary printed its own error; pass its exit code on.
+        std::process::exit(status.code().unwrap_or(1));
+    }
+    Ok(())
+}
+
+/// Hook: builds the WASM frontend (`web/`) once it exists, so `swarmdeck` can serve it.
+fn build_frontend() -> Result<()> {
+    if workspace_root().join("web/Cargo.toml").is_file() {
+        // Later: `cargo build -p swarmdeck-web --target wasm32-unknown-unknown --release`, then
+        // wasm-bindgen (pinned version, installed by xtask) into the served assets folder.
+        eprintln!("==> web/ exists but the frontend build is not wired into xtask yet");
+    }
+    Ok(())
+}
+
+/// Builds `swarmdeck` in release and returns the path of the binary.
+fn build_server_release() -> Result<PathBuf> {
+    eprintln!("==> building swarmdeck (release)");
+    run_status(cargo().args([
+        "build",
+        "--release",
+        "-p",
+        "swarmdeck-server",
+        "--bin",
+        "swarmdeck",
+    ]))?;
+    let binary = target_dir()
+        .join("release")
+        .join(format!("swarmdeck{}", env::consts::EXE_SUFFIX));
+    if !binary.is_file() {
+        bail!("built swarmdeck but {} does not exist", binary.display());
+    }
+    Ok(binary)
+}
+
+// ---------------------------------------------------------------------------------------------
+// bench-peers
+// ---------------------------------------------------------------------------------------------
+
+fn bench_peers(args: &[OsString]) -> Result<()> {
+    if args.len() > 1 {
+        bail!("`bench-peers` takes at most one argument, the output .jsonl file");
+    }
+    let root = workspace_root();
+    let script = root.join(PEERS_SCRIPT);
+    if !script.is_file() {
+        bail!("peer benchmark script not found at {}", script.display());
+    }
+    let out = match args.first() {
+        Some(path) => PathBuf::from(path),
+        None => {
+            let dir = root.join("out");
+            std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+            dir.join("bench-peers.jsonl")
+        }
+    };
+    build_server_release()?;
+    let ours = env::var("OURS_CMD").unwrap_or_else(|_| OURS_CMD.to_owned());
+    eprintln!(
+        "==> OURS_CMD='{ours}' bash {} {}",
+        script.display(),
+        out.display()
+    );
+    run_status(
+        Command::new("bash")
+            .arg(&script)
+            .arg(&out)
+            .env("OURS_CMD", ours)
+            .current_dir(&root),
+    )?;
+    eprintln!("==> results in {}", out.display());
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------------------------
+// helpers
+// ---------------------------------------------------------------------------------------------
+
+/// `cargo`, as the one that started us (`CARGO`), run in the workspace root.
+fn cargo() -> Command {
+    let mut cmd = Command::new(env::var_os("CARGO").unwrap_or_else(|| "cargo".into()));
+    cmd.current_dir(workspace_root());
+    cmd
+}
+
+/// The workspace root: xtask lives one folder below it.
+fn workspace_root() -> PathBuf {
+    let manifest_dir = Path::new(env!("CARGO_MANIFEST_DIR"));
+    manifest_dir.parent().unwrap_or(manifest_dir).to_path_buf()
+}
+
+/// The cargo target directory (`CARGO_TARGET_DIR` if set, else `target/` in the root).
+fn target_dir() -> PathBuf {
+    match env::var_os("CARGO_TARGET_DIR") {
+        Some(dir) => {
+            let dir = PathBuf::from(dir);
+            if dir.is_absolute() {
+                dir
+            } else {
+                workspace_root().join(dir)
+            }
+        }
+        None => workspace_root().join("target"),
+    }
+}
+
+/// Runs a command with stdin closed (CI has none) and fails with its command line on error.
+fn run_status(cmd: &mut Command) -> Result<()> {
+    cmd.stdin(Stdio::null());
+    let line = format!(
+        "{} {}",
+        cmd.get_program().to_string_lossy(),
+        cmd.get_args()
+            .map(|a| a.to_string_lossy().into_owned())
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
+    eprintln!("$ {line}");
+    let status = cmd
+        .status()
+        .with_context(|| format!("could not start `{line}`"))?;
+    if !status.success() {
+        bail!("`{line}` exited with {status}");
+    }
+    Ok(())
+}
+
+/// Looks a program up on `PATH`.
+fn which(program: &str) -> Option<PathBuf> {
+    env::split_paths(&env::var_os("PATH")?)
+        .map(|dir| dir.join(format!("{program}{}", env::consts::EXE_SUFFIX)))
+        .find(|path| path.is_file())
+}
+
+fn display_args(args: &[OsString]) -> String {
+    args.iter()
+        .map(|a| a.to_string_lossy().into_owned())
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+fn fmt_duration(d: Duration) -> String {
+    let secs = d.as_secs_f64();
+    if secs < 60.0 {
+        format!("{secs:.1}s")
+    } else {
+        format!("{}m{:04.1}s", secs as u64 / 60, secs % 60.0)
+    }
+}
