@@ -1,2 +1,416 @@
 //! `swarmdeck`: the one binary of the project.
-fn main() {}
+//!
+//! Today it runs the paper's scenarios (`swarmdeck scenario NAME`) and the simulator benchmark
+//! (`swarmdeck bench sim`). The mission server and web console come later, as the default when no
+//! subcommand is given.
+
+mod plot;
+
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::{CommandFactory, Parser, Subcommand, ValueEnum};
+use swarmdeck_sim::scenario::{self, Controller, ScenarioConfig, ScenarioName, ScenarioReport};
+
+/// Largest swarm a scenario may fly.
+const MAX_SCENARIO_DRONES: usize = 1000;
+/// Largest swarm the benchmark may step (memory stays well under 1 GB).
+const MAX_BENCH_DRONES: usize = 100_000;
+/// Largest mocap frame tilt a scenario accepts [deg].
+const MAX_MOCAP_TILT_DEG: f32 = 45.0;
+
+/// Swarmdeck: a mission console for Crazyflie-class nano quadrotor swarms.
+#[derive(Debug, Parser)]
+#[command(name = "swarmdeck", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Fly one of the paper's scenarios in the simulator and score it.
+    Scenario(ScenarioArgs),
+    /// Benchmarks.
+    Bench {
+        #[command(subcommand)]
+        bench: BenchCommand,
+    },
+}
+
+#[derive(Debug, clap::Args)]
+struct ScenarioArgs {
+    /// Scenario to fly: hover, step, manual, landing or collision.
+    #[arg(value_name = "NAME", value_parser = parse_scenario_name)]
+    name: ScenarioName,
+    /// RNG seed: the same seed gives the same run.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Number of drones, 1 to 1000 (each flies the same script, offset on a grid).
+    #[arg(long, default_value_t = 1, value_parser = parse_scenario_drones)]
+    drones: usize,
+    /// Tilt of the mocap frame against gravity [deg], within ±45.
+    #[arg(long, default_value_t = 0.0, value_parser = parse_mocap_tilt, allow_negative_numbers = true)]
+    mocap_tilt_deg: f32,
+    /// Controller preset: the paper's law as published, or with this project's fixes.
+    #[arg(long, value_enum, default_value_t = ControllerArg::Full)]
+    controller: ControllerArg,
+    /// Print the report as one JSON object on stdout (no plot unless --plot is given).
+    #[arg(long)]
+    json: bool,
+    /// Where to write the SVG plot of drone 0 [default: swarmdeck-<NAME>-seed<SEED>.svg].
+    #[arg(long, value_name = "PATH")]
+    plot: Option<PathBuf>,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum ControllerArg {
+    /// The paper's law exactly as published.
+    Paper,
+    /// The paper's law with this project's fixes and tuning.
+    Full,
+}
+
+impl From<ControllerArg> for Controller {
+    fn from(arg: ControllerArg) -> Self {
+        match arg {
+            ControllerArg::Paper => Self::Paper,
+            ControllerArg::Full => Self::Full,
+        }
+    }
+}
+
+#[derive(Debug, Subcommand)]
+enum BenchCommand {
+    /// Hover-swarm simulator throughput; prints one JSON line.
+    Sim(BenchSimArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct BenchSimArgs {
+    /// Number of drones.
+    #[arg(long, value_parser = parse_bench_drones)]
+    drones: usize,
+    /// Worker threads (0 = all cores).
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
+    /// Timed wall-clock window [s].
+    #[arg(long, default_value_t = 5.0, value_parser = parse_bench_secs)]
+    secs: f64,
+}
+
+fn main() -> Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        Some(Command::Scenario(args)) => run_scenario(&args),
+        Some(Command::Bench {
+            bench: BenchCommand::Sim(args),
+        }) => run_bench_sim(&args),
+        None => {
+            // Hook: this will start the mission server and web console.
+            Cli::command().print_help()?;
+            println!();
+            Ok(())
+        }
+    }
+}
+
+fn run_scenario(args: &ScenarioArgs) -> Result<()> {
+    let config = ScenarioConfig {
+        seed: args.seed,
+        drones: args.drones,
+        mocap_tilt_deg: args.mocap_tilt_deg,
+        controller: args.controller.into(),
+    };
+    let report = scenario::run(args.name, &config);
+    if args.json {
+        let json = serde_json::to_string(&report).context("serialising the report")?;
+        let mut stdout = std::io::stdout().lock();
+        writeln!(stdout, "{json}")?;
+        stdout.flush()?;
+        if let Some(path) = &args.plot {
+            write_plot(&report, path)?;
+            eprintln!("plot: {}", path.display());
+        }
+    } else {
+        print!("{}", summary(&report));
+        let path = args
+            .plot
+            .clone()
+            .unwrap_or_else(|| default_plot_path(args.name, args.seed));
+        write_plot(&report, &path)?;
+        println!("plot:      {}", path.display());
+    }
+    Ok(())
+}
+
+fn default_plot_path(name: ScenarioName, seed: u64) -> PathBuf {
+    PathBuf::from(format!("swarmdeck-{}-seed{seed}.svg", name.name()))
+}
+
+fn write_plot(report: &ScenarioReport, path: &Path) -> Result<()> {
+    let svg = plot::render_report(report);
+    std::fs::write(path, svg).with_context(|| format!("writing the plot to {}", path.display()))
+}
+
+/// The human-readable summary of a report, one field a line.
+fn summary(report: &ScenarioReport) -> String {
+    use std::fmt::Write as _;
+    let mut out = String::new();
+    let drones = if report.drones == 1 {
+        "1 drone".to_owned()
+    } else {
+        format!("{} drones", report.drones)
+    };
+    let _ = writeln!(
+        out,
+        "scenario:  {} (controller {}, seed {}, {drones}, mocap tilt {}°)",
+        report.scenario, report.controller, report.seed, report.mocap_tilt_deg
+    );
+    let [x, y, z] = report.rmse_axis_m;
+    let _ = writeln!(
+        out,
+        "rmse:      {:.4} m vs p_d (x {x:.4}, y {y:.4}, z {z:.4}); {:.4} m vs raw setpoint",
+        report.rmse_m, report.rmse_raw_m
+    );
+    let [start, end] = report.scored_window_s;
+    let _ = writeln!(out, "window:    {start:.2} s to {end:.2} s");
+    if let Some(overshoot) = report.max_overshoot_m {
+        let ratio = report
+            .max_overshoot_ratio
+            .map(|r| format!(" ({:.1} % of the step)", r * 100.0));
+        let _ = writeln!(
+            out,
+            "overshoot: {overshoot:.4} m{}",
+            ratio.unwrap_or_default()
+        );
+    }
+    let _ = writeln!(out, "max tilt:  {:.2}°", report.max_tilt_deg);
+    let _ = writeln!(out, "events:    {}", report.events.len());
+    const SHOWN_EVENTS: usize = 10;
+    for event in report.events.iter().take(SHOWN_EVENTS) {
+        let _ = writeln!(
+            out,
+            "           {:>8.3} s  drone {:<3} {}",
+            event.t_s, event.drone, event.kind
+        );
+    }
+    if report.events.len() > SHOWN_EVENTS {
+        let _ = writeln!(
+            out,
+            "           … {} more (see --json)",
+            report.events.len() - SHOWN_EVENTS
+        );
+    }
+    if report.contact_t_s.is_some()
+        || report.detected_t_s.is_some()
+        || report.motors_stopped.is_some()
+    {
+        let secs = |t: Option<f64>| t.map_or_else(|| "none".to_owned(), |t| format!("{t:.3} s"));
+        let delay = match (report.contact_t_s, report.detected_t_s) {
+            (Some(contact), Some(detected)) => format!(" (+{:.3} s)", detected - contact),
+            _ => String::new(),
+        };
+        let stopped = match report.motors_stopped {
+            Some(true) => "yes",
+            Some(false) => "NO",
+            None => "n/a",
+        };
+        let _ = writeln!(
+            out,
+            "landing:   contact {}, detected {}{delay}, motors stopped: {stopped}",
+            secs(report.contact_t_s),
+            secs(report.detected_t_s)
+        );
+    }
+    if report.pushes.is_some() || report.detected.is_some() || report.false_detections.is_some() {
+        let count = |n: Option<usize>| n.map_or_else(|| "n/a".to_owned(), |n| n.to_string());
+        let _ = writeln!(
+            out,
+            "collision: {} pushes, {} detected, {} false detections",
+            count(report.pushes),
+            count(report.detected),
+            count(report.false_detections)
+        );
+    }
+    let _ = writeln!(out, "wall:      {:.3} s", report.wall_s);
+    out
+}
+
+fn run_bench_sim(args: &BenchSimArgs) -> Result<()> {
+    let line = hover_bench_json(args.drones, args.threads, args.secs)?;
+    let mut stdout = std::io::stdout().lock();
+    writeln!(stdout, "{line}")?;
+    stdout.flush()?;
+    Ok(())
+}
+
+/// Runs the hover-swarm benchmark and returns its result as one JSON line.
+///
+/// Calls `swarmdeck_sim::bench::run_hover_bench(n_drones, threads, secs) -> SimBenchResult`.
+fn hover_bench_json(n_drones: usize, threads: usize, secs: f64) -> Result<String> {
+    // Waiting for `swarmdeck_sim::bench` (sim/src/bench.rs). Once it exists this body becomes:
+    //     let result = swarmdeck_sim::bench::run_hover_bench(n_drones, threads, secs);
+    //     serde_json::to_string(&result).context("serialising the benchmark result")
+    let _ = (n_drones, threads, secs);
+    bail!("`bench sim` is not available yet: swarmdeck_sim::bench::run_hover_bench is not written")
+}
+
+fn parse_scenario_name(name: &str) -> Result<ScenarioName, String> {
+    ScenarioName::parse(name).ok_or_else(|| {
+        let valid: Vec<&str> = ScenarioName::ALL.iter().map(|s| s.name()).collect();
+        format!("unknown scenario; valid scenarios: {}", valid.join(", "))
+    })
+}
+
+fn parse_count(text: &str, max: usize) -> Result<usize, String> {
+    let n: usize = text
+        .parse()
+        .map_err(|e| format!("not a whole number: {e}"))?;
+    if (1..=max).contains(&n) {
+        Ok(n)
+    } else {
+        Err(format!("must be between 1 and {max}"))
+    }
+}
+
+fn parse_scenario_drones(text: &str) -> Result<usize, String> {
+    parse_count(text, MAX_SCENARIO_DRONES)
+}
+
+fn parse_bench_drones(text: &str) -> Result<usize, String> {
+    parse_count(text, MAX_BENCH_DRONES)
+}
+
+fn parse_mocap_tilt(text: &str) -> Result<f32, String> {
+    let deg: f32 = text.parse().map_err(|e| format!("not a number: {e}"))?;
+    if deg.is_finite() && deg.abs() <= MAX_MOCAP_TILT_DEG {
+        Ok(deg)
+    } else {
+        Err(format!(
+            "must be a finite angle within ±{MAX_MOCAP_TILT_DEG} degrees"
+        ))
+    }
+}
+
+fn parse_bench_secs(text: &str) -> Result<f64, String> {
+    let secs: f64 = text.parse().map_err(|e| format!("not a number: {e}"))?;
+    if secs.is_finite() && secs > 0.0 && secs <= 3600.0 {
+        Ok(secs)
+    } else {
+        Err("must be a positive number of seconds, at most 3600".to_owned())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(args: &[&str]) -> Result<Cli, clap::Error> {
+        Cli::try_parse_from(std::iter::once("swarmdeck").chain(args.iter().copied()))
+    }
+
+    #[test]
+    fn cli_definition_is_consistent() {
+        Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn scenario_defaults_match_the_config_defaults() {
+        let Some(Command::Scenario(args)) = parse(&["scenario", "hover"]).unwrap().command else {
+            panic!("not a scenario command");
+        };
+        let defaults = ScenarioConfig::default();
+        assert_eq!(args.name, ScenarioName::Hover);
+        assert_eq!(args.seed, defaults.seed);
+        assert_eq!(args.drones, defaults.drones);
+        assert_eq!(args.mocap_tilt_deg, defaults.mocap_tilt_deg);
+        assert_eq!(Controller::from(args.controller), defaults.controller);
+        assert!(!args.json);
+    }
+
+    #[test]
+    fn unknown_scenario_lists_the_valid_ones_and_exits_2() {
+        let err = parse(&["scenario", "loop"]).unwrap_err();
+        assert_eq!(err.exit_code(), 2);
+        let message = err.to_string();
+        for name in ScenarioName::ALL {
+            assert!(message.contains(name.name()), "{message}");
+        }
+    }
+
+    #[test]
+    fn out_of_range_inputs_are_errors() {
+        for args in [
+            &["scenario", "hover", "--drones", "0"][..],
+            &["scenario", "hover", "--drones", "1001"],
+            &["scenario", "hover", "--mocap-tilt-deg", "45.5"],
+            &["scenario", "hover", "--mocap-tilt-deg", "NaN"],
+            &["scenario", "hover", "--mocap-tilt-deg", "inf"],
+            &["scenario", "hover", "--controller", "pid"],
+            &["bench", "sim"],
+            &["bench", "sim", "--drones", "0"],
+            &["bench", "sim", "--drones", "10", "--secs", "0"],
+        ] {
+            let err = parse(args).unwrap_err();
+            assert_eq!(err.exit_code(), 2, "{args:?}");
+        }
+    }
+
+    #[test]
+    fn negative_tilt_and_paper_controller_parse() {
+        let cli = parse(&[
+            "scenario",
+            "step",
+            "--mocap-tilt-deg",
+            "-5",
+            "--controller",
+            "paper",
+        ]);
+        let Some(Command::Scenario(args)) = cli.unwrap().command else {
+            panic!("not a scenario command");
+        };
+        assert_eq!(args.mocap_tilt_deg, -5.0);
+        assert_eq!(Controller::from(args.controller), Controller::Paper);
+    }
+
+    #[test]
+    fn bench_sim_defaults() {
+        let cli = parse(&["bench", "sim", "--drones", "100"]).unwrap();
+        let Some(Command::Bench {
+            bench: BenchCommand::Sim(args),
+        }) = cli.command
+        else {
+            panic!("not a bench command");
+        };
+        assert_eq!((args.drones, args.threads, args.secs), (100, 1, 5.0));
+    }
+
+    #[test]
+    fn summary_shows_landing_and_collision_fields_only_when_present() {
+        let mut report = ScenarioReport {
+            scenario: "hover".into(),
+            drones: 1,
+            ..Default::default()
+        };
+        let text = summary(&report);
+        assert!(text.contains("rmse:"));
+        assert!(!text.contains("landing:"));
+        assert!(!text.contains("collision:"));
+        assert!(!text.contains("overshoot:"));
+        report.contact_t_s = Some(10.0);
+        report.detected_t_s = Some(10.25);
+        report.motors_stopped = Some(true);
+        report.pushes = Some(8);
+        report.detected = Some(7);
+        report.false_detections = Some(0);
+        report.max_overshoot_m = Some(0.05);
+        report.max_overshoot_ratio = Some(0.05);
+        let text = summary(&report);
+        assert!(text.contains("+0.250 s"), "{text}");
+        assert!(text.contains("motors stopped: yes"));
+        assert!(text.contains("8 pushes, 7 detected, 0 false detections"));
+        assert!(text.contains("5.0 % of the step"));
+    }
+}
