@@ -256,11 +256,11 @@ pub fn render(title: &str, trace: &[TraceSample], events: &[(f64, &str)]) -> Str
             if index == 0 {
                 let _ = writeln!(
                     svg,
-                    r##"<text x="{:.2}" y="{:.2}" fill="#9467bd" font-size="10" transform="rotate(-90 {:.2} {:.2})">{}</text>"##,
+                    r##"<text x="{:.2}" y="{:.2}" fill="#9467bd" font-size="10" text-anchor="end" transform="rotate(-90 {:.2} {:.2})">{}</text>"##,
                     x - 3.0,
-                    top + 4.0,
+                    top + 6.0,
                     x - 3.0,
-                    top + 4.0,
+                    top + 6.0,
                     escape(name)
                 );
             }
