@@ -8,6 +8,7 @@ mod plot;
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
+use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
 use clap::{CommandFactory, Parser, Subcommand, ValueEnum};
@@ -100,8 +101,19 @@ struct BenchSimArgs {
     secs: f64,
 }
 
-fn main() -> Result<()> {
+fn main() -> ExitCode {
+    // Usage errors exit with 2 (clap); run-time errors with 1, as one line and its causes.
     let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(err) => {
+            eprintln!("swarmdeck: error: {err:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Some(Command::Scenario(args)) => run_scenario(&args),
         Some(Command::Bench {
