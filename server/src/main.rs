@@ -146,13 +146,15 @@ fn run_scenario(args: &ScenarioArgs) -> Result<()> {
             eprintln!("plot: {}", path.display());
         }
     } else {
-        print!("{}", summary(&report));
+        let mut stdout = std::io::stdout().lock();
+        write!(stdout, "{}", summary(&report))?;
         let path = args
             .plot
             .clone()
             .unwrap_or_else(|| default_plot_path(args.name, args.seed));
         write_plot(&report, &path)?;
-        println!("plot:      {}", path.display());
+        writeln!(stdout, "plot:      {}", path.display())?;
+        stdout.flush()?;
     }
     Ok(())
 }
