@@ -1,1 +1,162 @@
-//! (being written)
+//! Mahony AHRS at 500 Hz: integrates the low-passed gyro, corrected by the accelerometer's
+//! gravity direction and by the mocap orientation, with an integral term that learns the gyro
+//! bias.
+//!
+//! On a multirotor the accelerometer mostly measures thrust, not gravity, so its correction is
+//! used only while the specific force is close to `g` in magnitude, with a small gain; the
+//! mocap orientation is the main reference (it also removes yaw drift). When poses stop, the
+//! gyro and the gated accelerometer keep roll and pitch usable for a failsafe descent.
+
+use crate::GRAVITY_M_S2;
+use crate::math::{Quat, Vec3};
+
+/// Mahony filter state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ahrs {
+    /// Attitude estimate: body → mocap (inertial) frame.
+    pub world_from_body: Quat,
+    /// Integral correction (minus the gyro bias estimate) [rad/s].
+    pub bias_correction_rad_s: Vec3,
+    /// `true` once a mocap orientation or an accelerometer sample has set the attitude.
+    pub initialised: bool,
+}
+
+impl Default for Ahrs {
+    fn default() -> Self {
+        Self {
+            world_from_body: Quat::IDENTITY,
+            bias_correction_rad_s: Vec3::ZERO,
+            initialised: false,
+        }
+    }
+}
+
+/// Gains of one update.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AhrsGains {
+    /// Proportional gain on the accelerometer error [1/s].
+    pub kp_acc: f32,
+    /// Proportional gain on the mocap orientation error [1/s].
+    pub kp_mocap: f32,
+    /// Integral gain on the gain-weighted error [1/s] (so the bias is learnt whatever the mix).
+    pub ki: f32,
+}
+
+/// Largest integral correction (gyro bias) the filter may learn [rad/s].
+const BIAS_LIMIT_RAD_S: f32 = 0.2;
+
+impl Ahrs {
+    /// One update with the filtered gyro `gyro_rad_s` [rad/s], the specific force `accel_m_s2`
+    /// [m/s²] and, when one arrived, the measured `world_from_body` from mocap; `dt_s` [s].
+    pub fn update(
+        &mut self,
+        gyro_rad_s: Vec3,
+        accel_m_s2: Vec3,
+        mocap: Option<Quat>,
+        gains: &AhrsGains,
+        dt_s: f32,
+    ) {
+        let mocap = mocap.and_then(|q| {
+            if q.is_finite() {
+                q.try_normalize()
+            } else {
+                None
+            }
+        });
+        if !self.initialised {
+            if let Some(q) = mocap {
+                self.world_from_body = q;
+                self.initialised = true;
+            } else if let Some(up) = accel_m_s2.try_normalize() {
+                // Level from the accelerometer, yaw zero: turn body `up` onto world z.
+                // q = [1 + up·e3, up × e3] rotates `up` onto e3.
+                self.world_from_body = Quat::new(1.0 + up.z, up.y, -up.x, 0.0)
+                    .try_normalize()
+                    .unwrap_or(Quat::IDENTITY);
+                self.initialised = true;
+            }
+        }
+        let gyro = gyro_rad_s.finite_or_zero();
+        let mut error = Vec3::ZERO;
+        let a_norm = accel_m_s2.norm();
+        if a_norm.is_finite() && (a_norm - GRAVITY_M_S2).abs() < 0.1 * GRAVITY_M_S2 {
+            let up_measured = accel_m_s2 / a_norm;
+            let up_predicted = self.world_from_body.inverse_rotate(Vec3::Z);
+            let e = up_measured.cross(up_predicted);
+            error += e * gains.kp_acc;
+        }
+        if let Some(q_meas) = mocap {
+            // Body-frame rotation from the estimate to the measurement, as a rotation vector.
+            let d = (self.world_from_body.conjugate() * q_meas).canonical();
+            let e = d.vector() * 2.0;
+            error += e * gains.kp_mocap;
+        }
+        self.bias_correction_rad_s = (self.bias_correction_rad_s + error * (gains.ki * dt_s))
+            .clamp_abs(Vec3::splat(BIAS_LIMIT_RAD_S));
+        let omega = gyro + self.bias_correction_rad_s + error;
+        let q = self.world_from_body.integrate_body_rate(omega, dt_s);
+        self.world_from_body = if q.is_finite() { q } else { Quat::IDENTITY };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GAINS: AhrsGains = AhrsGains {
+        kp_acc: 0.2,
+        kp_mocap: 8.0,
+        ki: 1.0,
+    };
+
+    #[test]
+    fn initialises_level_from_a_tilted_accelerometer() {
+        let truth = Quat::from_euler_zyx(0.2, -0.1, 0.0);
+        let accel = truth.inverse_rotate(Vec3::Z * GRAVITY_M_S2);
+        let mut a = Ahrs::default();
+        a.update(Vec3::ZERO, accel, None, &GAINS, 0.002);
+        let (r, p, _) = a.world_from_body.to_euler_zyx();
+        assert!((r - 0.2).abs() < 1e-3 && (p + 0.1).abs() < 1e-3, "{r} {p}");
+    }
+
+    #[test]
+    fn converges_to_mocap_and_learns_gyro_bias() {
+        let truth = Quat::from_euler_zyx(0.1, 0.05, 1.0);
+        let bias = Vec3::new(0.02, -0.015, 0.01);
+        let mut a = Ahrs {
+            initialised: true,
+            ..Ahrs::default()
+        };
+        for _ in 0..15_000 {
+            a.update(
+                bias,
+                truth.inverse_rotate(Vec3::Z * GRAVITY_M_S2),
+                Some(truth),
+                &GAINS,
+                0.002,
+            );
+        }
+        assert!(a.world_from_body.angle_to(truth) < 1e-3);
+        assert!(
+            (a.bias_correction_rad_s + bias).norm() < 2e-3,
+            "{:?}",
+            a.bias_correction_rad_s
+        );
+    }
+
+    #[test]
+    fn garbage_inputs_keep_a_unit_quaternion() {
+        let mut a = Ahrs::default();
+        for v in [f32::NAN, f32::INFINITY, 1e30, -1e30] {
+            a.update(
+                Vec3::splat(v),
+                Vec3::splat(v),
+                Some(Quat::new(v, v, 0.0, 0.0)),
+                &GAINS,
+                0.002,
+            );
+            assert!(a.world_from_body.is_finite());
+            assert!((a.world_from_body.norm_squared() - 1.0).abs() < 1e-4);
+        }
+    }
+}

@@ -27,9 +27,9 @@ pub mod position;
 pub mod state_machine;
 pub mod types;
 
-pub use flight::{Firmware, ATTITUDE_HZ, POSITION_DIVIDER, POSITION_HZ};
+pub use flight::{ATTITUDE_HZ, Firmware, POSITION_DIVIDER, POSITION_HZ};
 pub use math::{Quat, Vec3};
-pub use params::{ParamError, ParamInfo, Params, PARAM_TABLE};
+pub use params::{PARAM_TABLE, ParamError, ParamInfo, Params};
 pub use types::*;
 
 /// Standard gravity [m/s²].

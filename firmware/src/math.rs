@@ -270,7 +270,12 @@ impl Quat {
         let n2 = self.norm_squared();
         if n2 > 1e-20 && n2.is_finite() {
             let inv = 1.0 / libm::sqrtf(n2);
-            Some(Self::new(self.w * inv, self.x * inv, self.y * inv, self.z * inv))
+            Some(Self::new(
+                self.w * inv,
+                self.x * inv,
+                self.y * inv,
+                self.z * inv,
+            ))
         } else {
             None
         }
@@ -326,7 +331,10 @@ impl Quat {
         let a2 = half.norm_squared();
         // Taylor series of cos(a) and sin(a)/a; exact to f32 for |a| < 0.1 rad per step.
         let (c, s) = if a2 < 1e-2 {
-            (1.0 - a2 * (0.5 - a2 / 24.0), 1.0 - a2 * (1.0 / 6.0 - a2 / 120.0))
+            (
+                1.0 - a2 * (0.5 - a2 / 24.0),
+                1.0 - a2 * (1.0 / 6.0 - a2 / 120.0),
+            )
         } else {
             let a = libm::sqrtf(a2);
             let (sa, ca) = libm::sincosf(a);
@@ -402,7 +410,9 @@ mod tests {
     /// A strategy for unit quaternions, uniform enough for property tests.
     pub(crate) fn unit_quaternion() -> impl Strategy<Value = Quat> {
         (-1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0)
-            .prop_filter_map("non-degenerate", |(w, x, y, z)| Quat::new(w, x, y, z).try_normalize())
+            .prop_filter_map("non-degenerate", |(w, x, y, z)| {
+                Quat::new(w, x, y, z).try_normalize()
+            })
     }
 
     fn vec3() -> impl Strategy<Value = Vec3> {
@@ -470,5 +480,27 @@ mod tests {
                 prop_assert!(q.angle_to(expected) < 1e-3);
             }
         }
+    }
+}
+
+/// Shared test fixtures.
+#[cfg(test)]
+pub(crate) mod tests_support {
+    use super::{Quat, Vec3};
+
+    /// 8 fixed attitudes spread over SO(3): identity, quarter turns, near-half turns (an exact
+    /// half turn is the one unstable equilibrium of any such law) and generic ones.
+    pub(crate) fn unit_quaternions() -> [Quat; 8] {
+        let pi = core::f32::consts::PI;
+        [
+            Quat::IDENTITY,
+            Quat::from_axis_angle(Vec3::X, 0.5 * pi),
+            Quat::from_axis_angle(Vec3::Y, -0.5 * pi),
+            Quat::from_axis_angle(Vec3::Z, 0.99 * pi),
+            Quat::from_axis_angle(Vec3::X, 0.9 * pi),
+            Quat::from_axis_angle(Vec3::new(0.577, 0.577, 0.577), 2.0),
+            Quat::from_euler_zyx(0.4, -0.3, 2.5),
+            Quat::from_axis_angle(Vec3::new(0.0, -0.8, 0.6), -2.8),
+        ]
     }
 }

@@ -85,7 +85,7 @@ param_table! {
     // --- AHRS ----------------------------------------------------------------------------
     ahrs_kp_acc: "ahrs.kpAcc" ["1/s"] (0.0, 20.0) = 0.2, "Mahony proportional gain on the accelerometer tilt error.";
     ahrs_kp_mocap: "ahrs.kpMocap" ["1/s"] (0.0, 50.0) = 8.0, "Mahony proportional gain on the mocap orientation error.";
-    ahrs_ki: "ahrs.ki" ["1/s²"] (0.0, 5.0) = 0.3, "Mahony integral gain (gyro bias estimate).";
+    ahrs_ki: "ahrs.ki" ["1/s"] (0.0, 5.0) = 1.0, "Mahony integral gain on the weighted error (gyro bias estimate).";
     gyro_lpf_hz: "ahrs.gyroLpf" ["Hz"] (5.0, 240.0) = 80.0, "Gyro low-pass cut-off (first order).";
     calib_qbm_w: "calib.qbmW" ["-"] (-1.0, 1.0) = 1.0, "Calibration quaternion q_bm (marker → body), w.";
     calib_qbm_x: "calib.qbmX" ["-"] (-1.0, 1.0) = 0.0, "Calibration quaternion q_bm, x.";
@@ -198,9 +198,18 @@ mod tests {
     #[test]
     fn defaults_are_in_range_and_names_unique() {
         for (i, p) in PARAM_TABLE.iter().enumerate() {
-            assert!(p.min <= p.default && p.default <= p.max, "{} default out of range", p.name);
+            assert!(
+                p.min <= p.default && p.default <= p.max,
+                "{} default out of range",
+                p.name
+            );
             assert_eq!(Params::default().get_index(i), Some(p.default));
-            assert_eq!(Params::index_of(p.name), Some(i), "duplicate name {}", p.name);
+            assert_eq!(
+                Params::index_of(p.name),
+                Some(i),
+                "duplicate name {}",
+                p.name
+            );
             assert!(p.name.contains('.'), "{} has no group", p.name);
         }
     }
@@ -208,11 +217,23 @@ mod tests {
     #[test]
     fn defaults_are_the_papers_gains() {
         let p = Params::default();
-        assert_eq!((p.att_kp_xy, p.att_kd_xy, p.att_kd_z, p.att_do_gain), (64.0, 5.0, 10.0, 6.0));
-        assert_eq!((p.pos_kp_xy, p.pos_kp_z, p.pos_kd_xy, p.pos_kd_z), (3.0, 3.5, 4.5, 6.0));
+        assert_eq!(
+            (p.att_kp_xy, p.att_kd_xy, p.att_kd_z, p.att_do_gain),
+            (64.0, 5.0, 10.0, 6.0)
+        );
+        assert_eq!(
+            (p.pos_kp_xy, p.pos_kp_z, p.pos_kd_xy, p.pos_kd_z),
+            (3.0, 3.5, 4.5, 6.0)
+        );
         assert_eq!((p.pos_fdo_xy, p.pos_fdo_z, p.mass_kg), (2.5, 3.0, 0.033));
-        assert_eq!((p.pos_sp_lambda, p.pos_meas_lambda, p.att_prefilter_alpha), (5.0, 30.0, 36.0));
-        assert_eq!((p.land_force_n, p.collision_force_n, p.collision_hold_s), (0.11, 0.015, 3.0));
+        assert_eq!(
+            (p.pos_sp_lambda, p.pos_meas_lambda, p.att_prefilter_alpha),
+            (5.0, 30.0, 36.0)
+        );
+        assert_eq!(
+            (p.land_force_n, p.collision_force_n, p.collision_hold_s),
+            (0.11, 0.015, 3.0)
+        );
     }
 
     #[test]
@@ -221,7 +242,10 @@ mod tests {
         assert_eq!(p.set("pos.kpXY", f32::NAN), Err(ParamError::NotFinite));
         assert_eq!(p.set("pos.kpXY", 1e9), Err(ParamError::OutOfRange));
         assert_eq!(p.set("no.such", 1.0), Err(ParamError::Unknown));
-        assert_eq!(p.set_index(PARAM_TABLE.len(), 1.0), Err(ParamError::Unknown));
+        assert_eq!(
+            p.set_index(PARAM_TABLE.len(), 1.0),
+            Err(ParamError::Unknown)
+        );
         assert_eq!(p, Params::default());
         p.set("pos.kpXY", 2.0).unwrap();
         assert_eq!(p.pos_kp_xy, 2.0);

@@ -23,7 +23,10 @@ pub struct PowerSample {
 
 impl Default for PowerSample {
     fn default() -> Self {
-        Self { battery_v: 3.9, current_a: 0.0 }
+        Self {
+            battery_v: 3.9,
+            current_a: 0.0,
+        }
     }
 }
 
@@ -143,6 +146,8 @@ pub enum CommandError {
     OutOfRange,
     /// The command is not allowed in the current flight state.
     NotAllowedInState(FlightState),
+    /// The command needs a mocap pose and none has arrived recently.
+    NoPose,
 }
 
 /// The states of the flight state machine (see [`crate::state_machine`]).
@@ -173,7 +178,11 @@ impl FlightState {
     pub fn motors_enabled(self) -> bool {
         matches!(
             self,
-            Self::TakingOff | Self::Flying | Self::Landing | Self::CollisionReaction | Self::FailsafeDescent
+            Self::TakingOff
+                | Self::Flying
+                | Self::Landing
+                | Self::CollisionReaction
+                | Self::FailsafeDescent
         )
     }
     /// A short lower-case name for logs and the console.
@@ -226,6 +235,8 @@ pub enum EventKind {
     EmergencyStop,
     /// Battery voltage (sag-compensated) below the low threshold.
     BatteryLow,
+    /// The blind descent ran out of time: motors cut.
+    FailsafeCut,
 }
 
 impl EventKind {
@@ -242,6 +253,7 @@ impl EventKind {
             Self::PoseRecovered => "pose_recovered",
             Self::EmergencyStop => "emergency_stop",
             Self::BatteryLow => "battery_low",
+            Self::FailsafeCut => "failsafe_cut",
         }
     }
 }
