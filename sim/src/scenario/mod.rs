@@ -30,7 +30,13 @@ pub enum ScenarioName {
 
 impl ScenarioName {
     /// All scenarios.
-    pub const ALL: [Self; 5] = [Self::Hover, Self::Step, Self::Manual, Self::Landing, Self::Collision];
+    pub const ALL: [Self; 5] = [
+        Self::Hover,
+        Self::Step,
+        Self::Manual,
+        Self::Landing,
+        Self::Collision,
+    ];
 
     /// The CLI name.
     pub fn name(self) -> &'static str {
@@ -64,7 +70,12 @@ pub struct ScenarioConfig {
 
 impl Default for ScenarioConfig {
     fn default() -> Self {
-        Self { seed: 1, drones: 1, mocap_tilt_deg: 0.0, controller: Controller::Full }
+        Self {
+            seed: 1,
+            drones: 1,
+            mocap_tilt_deg: 0.0,
+            controller: Controller::Full,
+        }
     }
 }
 

@@ -1,0 +1,596 @@
+//! One simulated drone: rigid body, motors, battery, IMU, mocap, surface contacts, pushes, and
+//! its firmware in the loop. Everything per drone lives in one struct (array of structs), so a
+//! thread steps a drone for a whole firmware tick with its state hot in cache.
+//!
+//! Order inside one physics step `s` (time `s·dt`): mocap sample (if a mocap frame falls on `s`),
+//! firmware tick (if `s` is a tick: sensors read the state at `s·dt`, the PWM is held until the
+//! next tick), then forces from the state at `s·dt` and integration to `(s+1)·dt`.
+
+use crate::battery::Battery;
+use crate::config::{DroneSpawn, MOCAP_QUEUE_CAPACITY, WorldConfig};
+use crate::constants::*;
+use crate::motor::{body_torque_nm, lag_step, rotor_speed_rad_s, thrust_from_pwm_n};
+use crate::{BoxObstacle, MassModel};
+use rand::Rng;
+use rand_core::SeedableRng;
+use rand_distr::StandardNormal;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use swarmdeck_firmware::math::{Quat, Vec3};
+use swarmdeck_firmware::{Event, Firmware, ImuSample, MocapPose, PowerSample, TickInput};
+
+/// Everything the drones share, read-only during a step: precomputed constants of the config.
+#[derive(Clone, Debug)]
+pub(crate) struct Env {
+    pub dt_s: f32,
+    pub tick_s: f32,
+    pub motor_keep: f32,
+    pub power_coeff: f32,
+    pub r_int_ohm: f32,
+    pub electronics_a: f32,
+    pub inv_capacity_as: f32,
+    pub inv_inertia: Vec3,
+    pub gyro_noise: f32,
+    pub accel_noise: f32,
+    pub voltage_noise: f32,
+    pub current_noise: f32,
+    pub mocap_pos_noise: f32,
+    pub mocap_rot_noise: f32,
+    pub mocap_latency_steps: u64,
+    pub dropout_enter: f32,
+    pub dropout_exit: f32,
+    pub mocap_from_world: Quat,
+    pub aero_drag: bool,
+    pub wind_force_n: Vec3,
+    pub boxes: Vec<BoxObstacle>,
+}
+
+impl Env {
+    pub fn new(c: &WorldConfig) -> Self {
+        let dt = 1.0 / c.physics_hz as f32;
+        let steps_per_s = f64::from(c.physics_hz);
+        // A pose sampled at step s arrives on the first tick at or after s + latency.
+        let latency_steps = (f64::from(c.mocap.latency_s) * steps_per_s - 1e-6)
+            .ceil()
+            .max(0.0) as u64;
+        let axis = c.mocap.tilt_axis.try_normalize().unwrap_or(Vec3::X);
+        Self {
+            dt_s: dt,
+            tick_s: 1.0 / crate::config::FIRMWARE_HZ as f32,
+            motor_keep: (-dt / c.motor.time_constant_s).exp(),
+            power_coeff: crate::motor::power_coefficient(
+                0.033,
+                c.battery.hover_current_a,
+                c.battery.electronics_current_a,
+            ),
+            r_int_ohm: c.battery.internal_resistance_ohm,
+            electronics_a: c.battery.electronics_current_a,
+            inv_capacity_as: 1.0 / (c.battery.capacity_mah * 3.6),
+            inv_inertia: Vec3::new(
+                1.0 / INERTIA_KG_M2.x,
+                1.0 / INERTIA_KG_M2.y,
+                1.0 / INERTIA_KG_M2.z,
+            ),
+            gyro_noise: c.imu.gyro_noise_rad_s,
+            accel_noise: c.imu.accel_noise_m_s2,
+            voltage_noise: c.battery.voltage_noise_v,
+            current_noise: c.battery.current_noise_a,
+            mocap_pos_noise: c.mocap.position_noise_m,
+            mocap_rot_noise: c.mocap.orientation_noise_rad,
+            mocap_latency_steps: latency_steps,
+            dropout_enter: c.mocap.dropout_enter_prob,
+            dropout_exit: 1.0 / c.mocap.dropout_mean_frames,
+            mocap_from_world: Quat::from_axis_angle(axis, c.mocap.tilt_deg.to_radians()),
+            aero_drag: c.aero_drag,
+            wind_force_n: c.wind_force_n,
+            boxes: c.boxes.clone(),
+        }
+    }
+}
+
+/// What to do in the next `len` physics steps starting at `s0`.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct StepPlan {
+    pub s0: u64,
+    pub len: u32,
+    pub tick_at_start: bool,
+    /// Bit `k` set: a mocap frame is sampled at step `s0 + k`.
+    pub mocap_mask: u64,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct MocapSlot {
+    deliver_step: u64,
+    pose: MocapPose,
+}
+
+const EMPTY_SLOT: MocapSlot = MocapSlot {
+    deliver_step: 0,
+    pose: MocapPose {
+        position_m: Vec3::ZERO,
+        mocap_from_marker: Quat::IDENTITY,
+    },
+};
+
+/// A scheduled push, in steps.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct PushProfile {
+    pub start_step: u64,
+    pub end_step: u64,
+    pub rad_per_step: f32,
+    pub force_n: Vec3,
+}
+
+/// Not in any island.
+pub(crate) const NO_ISLAND: u32 = u32::MAX;
+
+/// One drone.
+#[derive(Clone, Debug)]
+pub(crate) struct Drone {
+    pub pos: Vec3,
+    pub vel: Vec3,
+    pub world_from_body: Quat,
+    pub omega: Vec3,
+    /// Lagged effective PWM per motor (∝ rotor speed).
+    pub motor_state: [f32; 4],
+    pub thrust_n: [f32; 4],
+    /// PWM held since the last firmware tick.
+    pub pwm: [u16; 4],
+    thrust_gain: [f32; 4],
+    pub mass_kg: f32,
+    inv_mass: f32,
+    k_foot: f32,
+    c_foot: f32,
+    pub battery: Battery,
+    thrust_total_n: f32,
+    /// Sum of all non-gravity forces except thrust in the last step [N], world frame.
+    f_other_w: Vec3,
+    pub floor_contact: bool,
+    pub box_contact: Option<u16>,
+    pub drone_contact: bool,
+    pub contact_normal_n: f32,
+    pub contact_force_w: Vec3,
+    pub first_box_contact_step: Option<u64>,
+    near_box: bool,
+    pub pushes: Vec<PushProfile>,
+    rng: Xoshiro256PlusPlus,
+    gyro_bias: Vec3,
+    accel_bias: Vec3,
+    body_from_marker: Quat,
+    mocap_queue: [MocapSlot; MOCAP_QUEUE_CAPACITY],
+    mocap_head: u8,
+    mocap_len: u8,
+    in_dropout: bool,
+    pub fw: Firmware,
+    pub motor_override: Option<[u16; 4]>,
+    pub last_input: TickInput,
+    pub events: Vec<(u64, Event)>,
+    pub island: u32,
+}
+
+/// The RNG stream of drone `index` under `seed`: independent of thread count and of the other
+/// drones (SplitMix-style mixing of both, then Xoshiro's own SplitMix seeding).
+pub(crate) fn drone_rng(seed: u64, index: usize) -> Xoshiro256PlusPlus {
+    let mut z = seed
+        ^ (index as u64)
+            .wrapping_add(1)
+            .wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    Xoshiro256PlusPlus::seed_from_u64(z ^ (z >> 31))
+}
+
+#[inline]
+fn uniform_sym(rng: &mut Xoshiro256PlusPlus, half_width: f32) -> f32 {
+    if half_width > 0.0 {
+        rng.random_range(-half_width..=half_width)
+    } else {
+        0.0
+    }
+}
+
+#[inline]
+fn normal3(rng: &mut Xoshiro256PlusPlus, sigma: f32) -> Vec3 {
+    if sigma > 0.0 {
+        let x: f32 = rng.sample(StandardNormal);
+        let y: f32 = rng.sample(StandardNormal);
+        let z: f32 = rng.sample(StandardNormal);
+        Vec3::new(x, y, z) * sigma
+    } else {
+        Vec3::ZERO
+    }
+}
+
+#[inline]
+fn normal1(rng: &mut Xoshiro256PlusPlus, sigma: f32) -> f32 {
+    if sigma > 0.0 {
+        let x: f32 = rng.sample(StandardNormal);
+        x * sigma
+    } else {
+        0.0
+    }
+}
+
+#[inline]
+fn clamp3(v: Vec3, limit: f32) -> Vec3 {
+    v.finite_or_zero().clamp_abs(Vec3::splat(limit))
+}
+
+impl Drone {
+    pub fn new(config: &WorldConfig, spawn: &DroneSpawn, index: usize) -> Self {
+        let mut rng = drone_rng(config.seed, index);
+        let mass_kg = match config.mass {
+            MassModel::Fixed(kg) => kg,
+            MassModel::Uniform { min_kg, max_kg } => {
+                if max_kg > min_kg {
+                    rng.random_range(min_kg..=max_kg)
+                } else {
+                    min_kg
+                }
+            }
+        };
+        let spread = config.motor.thrust_gain_spread;
+        let thrust_gain = core::array::from_fn(|_| 1.0 + uniform_sym(&mut rng, spread));
+        let gb = config.imu.gyro_bias_max_rad_s;
+        let gyro_bias = Vec3::new(
+            uniform_sym(&mut rng, gb),
+            uniform_sym(&mut rng, gb),
+            uniform_sym(&mut rng, gb),
+        );
+        let ab = config.imu.accel_bias_max_m_s2;
+        let accel_bias = Vec3::new(
+            uniform_sym(&mut rng, ab),
+            uniform_sym(&mut rng, ab),
+            uniform_sym(&mut rng, ab),
+        );
+        let wn = CONTACT_OMEGA_N_RAD_S;
+        let b = &config.battery;
+        Self {
+            pos: spawn.position_m,
+            vel: Vec3::ZERO,
+            world_from_body: Quat::from_yaw(spawn.yaw_rad),
+            omega: Vec3::ZERO,
+            motor_state: [0.0; 4],
+            thrust_n: [0.0; 4],
+            pwm: [0; 4],
+            thrust_gain,
+            mass_kg,
+            inv_mass: 1.0 / mass_kg,
+            k_foot: mass_kg * wn * wn / 4.0,
+            c_foot: CONTACT_DAMPING_RATIO * 2.0 * mass_kg * wn / 4.0,
+            battery: Battery::new(
+                b.initial_soc,
+                b.electronics_current_a,
+                b.internal_resistance_ohm,
+            ),
+            thrust_total_n: 0.0,
+            // Starts in equilibrium if spawned at rest on a surface: the first IMU sample reads +g.
+            f_other_w: if spawn.position_m.z <= FOOT_DEPTH_M {
+                Vec3::Z * (mass_kg * GRAVITY_M_S2)
+            } else {
+                Vec3::ZERO
+            },
+            floor_contact: false,
+            box_contact: None,
+            drone_contact: false,
+            contact_normal_n: 0.0,
+            contact_force_w: Vec3::ZERO,
+            first_box_contact_step: None,
+            near_box: !config.boxes.is_empty(),
+            pushes: Vec::new(),
+            rng,
+            gyro_bias,
+            accel_bias,
+            body_from_marker: spawn.body_from_marker.normalize_or_identity(),
+            mocap_queue: [EMPTY_SLOT; MOCAP_QUEUE_CAPACITY],
+            mocap_head: 0,
+            mocap_len: 0,
+            in_dropout: false,
+            fw: Firmware::new(spawn.params),
+            motor_override: None,
+            last_input: TickInput::default(),
+            events: Vec::new(),
+            island: NO_ISLAND,
+        }
+    }
+
+    /// Steps this (island-free) drone through a whole plan.
+    #[inline]
+    pub fn run(&mut self, env: &Env, plan: &StepPlan) {
+        self.drone_contact = false;
+        for k in 0..plan.len {
+            self.step_once(env, plan, k, Vec3::ZERO);
+        }
+    }
+
+    /// Physics step `plan.s0 + k`, with an extra force `ext_w` [N] (drone–drone contact).
+    #[inline]
+    pub fn step_once(&mut self, env: &Env, plan: &StepPlan, k: u32, ext_w: Vec3) {
+        let step = plan.s0 + u64::from(k);
+        if (plan.mocap_mask >> k) & 1 == 1 {
+            self.mocap_sample(env, step);
+        }
+        if k == 0 && plan.tick_at_start {
+            self.firmware_tick(env, step);
+        }
+        self.physics_step(env, step, ext_w);
+    }
+
+    fn mocap_sample(&mut self, env: &Env, step: u64) {
+        // Gilbert–Elliott occlusion: two states, a frame is lost while in the bad state.
+        if self.in_dropout || env.dropout_enter > 0.0 {
+            let u: f32 = self.rng.random();
+            self.in_dropout = if self.in_dropout {
+                u >= env.dropout_exit
+            } else {
+                u < env.dropout_enter
+            };
+            if self.in_dropout {
+                return;
+            }
+        }
+        let world_from_marker = self.world_from_body * self.body_from_marker;
+        let mut position_m = env.mocap_from_world.rotate(self.pos);
+        let mut mocap_from_marker = env.mocap_from_world * world_from_marker;
+        if env.mocap_pos_noise > 0.0 {
+            position_m += normal3(&mut self.rng, env.mocap_pos_noise);
+        }
+        if env.mocap_rot_noise > 0.0 {
+            let dtheta = normal3(&mut self.rng, env.mocap_rot_noise);
+            mocap_from_marker = mocap_from_marker.integrate_body_rate(dtheta, 1.0);
+        }
+        let slot = MocapSlot {
+            deliver_step: step + env.mocap_latency_steps,
+            pose: MocapPose {
+                position_m,
+                mocap_from_marker,
+            },
+        };
+        let cap = MOCAP_QUEUE_CAPACITY as u8;
+        if self.mocap_len == cap {
+            // Cannot happen with a validated latency; drop the oldest rather than fail.
+            self.mocap_head = (self.mocap_head + 1) % cap;
+            self.mocap_len -= 1;
+        }
+        let tail = (self.mocap_head + self.mocap_len) % cap;
+        self.mocap_queue[usize::from(tail)] = slot;
+        self.mocap_len += 1;
+    }
+
+    fn firmware_tick(&mut self, env: &Env, step: u64) {
+        let cap = MOCAP_QUEUE_CAPACITY as u8;
+        let mut pose = None;
+        while self.mocap_len > 0 {
+            let slot = self.mocap_queue[usize::from(self.mocap_head)];
+            if slot.deliver_step > step {
+                break;
+            }
+            pose = Some(slot.pose);
+            self.mocap_head = (self.mocap_head + 1) % cap;
+            self.mocap_len -= 1;
+        }
+        let q = self.world_from_body;
+        let gyro = self.omega + self.gyro_bias + normal3(&mut self.rng, env.gyro_noise);
+        let specific_force =
+            (Vec3::Z * self.thrust_total_n + q.inverse_rotate(self.f_other_w)) * self.inv_mass;
+        let accel = specific_force + self.accel_bias + normal3(&mut self.rng, env.accel_noise);
+        let imu = ImuSample {
+            gyro_rad_s: clamp3(gyro, GYRO_RANGE_RAD_S),
+            accel_m_s2: clamp3(accel, ACCEL_RANGE_M_S2),
+        };
+        let power = PowerSample {
+            battery_v: self.battery.loaded_v + normal1(&mut self.rng, env.voltage_noise),
+            current_a: self.battery.current_a + normal1(&mut self.rng, env.current_noise),
+        };
+        let input = TickInput { imu, power, pose };
+        let out = self.fw.tick(&input);
+        while let Some(e) = self.fw.pop_event() {
+            self.events.push((step, e));
+        }
+        self.pwm = self.motor_override.unwrap_or(out.pwm);
+        self.last_input = input;
+        self.battery.refresh_ocv();
+        if !env.boxes.is_empty() {
+            let reach = FOOT_REACH_M + self.vel.norm() * env.tick_s + 0.01;
+            let p = self.pos;
+            self.near_box = env.boxes.iter().any(|b| {
+                p.x > b.min_m.x - reach
+                    && p.x < b.max_m.x + reach
+                    && p.y > b.min_m.y - reach
+                    && p.y < b.max_m.y + reach
+                    && p.z > b.min_m.z - reach
+                    && p.z < b.max_m.z + reach
+            });
+        }
+        if !self.pushes.is_empty() {
+            self.pushes.retain(|p| p.end_step > step);
+        }
+    }
+
+    #[inline]
+    fn physics_step(&mut self, env: &Env, step: u64, ext_w: Vec3) {
+        let dt = env.dt_s;
+        let q = self.world_from_body;
+        // Motors: lag of the effective PWM, thrust and rotor speed from Förster's fits.
+        let v_scale = self.battery.loaded_v * (1.0 / PWM_REF_V);
+        let mut thrust = [0.0f32; 4];
+        let mut speed_sum = 0.0f32;
+        let mut t_pow = 0.0f32;
+        #[allow(
+            clippy::needless_range_loop,
+            reason = "five per-motor arrays, indexed by motor"
+        )]
+        for i in 0..4 {
+            let target = f32::from(self.pwm[i]) * v_scale;
+            let s = lag_step(self.motor_state[i], target, env.motor_keep);
+            self.motor_state[i] = s;
+            let t = self.thrust_gain[i] * thrust_from_pwm_n(s);
+            thrust[i] = t;
+            speed_sum += rotor_speed_rad_s(s);
+            t_pow += t * t.sqrt();
+        }
+        self.thrust_n = thrust;
+        let thrust_total = thrust[0] + thrust[1] + thrust[2] + thrust[3];
+        self.battery.draw(
+            env.power_coeff * t_pow,
+            env.electronics_a,
+            env.r_int_ohm,
+            env.inv_capacity_as,
+            dt,
+        );
+        let [tx, ty, tz] = body_torque_nm(&thrust);
+        let mut torque_b = Vec3::new(tx, ty, tz);
+
+        // Non-gravity forces other than thrust [N], world frame.
+        let mut f_other = env.wind_force_n + ext_w;
+        if env.aero_drag && speed_sum > 0.0 {
+            // gym-pybullet-drones rotor drag, in body axes: F = −k ⊙ v_body · Σω.
+            let vb = q.inverse_rotate(self.vel);
+            let fb = Vec3::new(
+                DRAG_COEFF_XY * vb.x,
+                DRAG_COEFF_XY * vb.y,
+                DRAG_COEFF_Z * vb.z,
+            ) * (-speed_sum);
+            f_other += q.rotate(fb);
+        }
+        if !self.pushes.is_empty() {
+            for p in &self.pushes {
+                if step >= p.start_step && step < p.end_step {
+                    let phase = (step - p.start_step) as f32 * p.rad_per_step;
+                    f_other += p.force_n * phase.sin();
+                }
+            }
+        }
+        self.floor_contact = false;
+        self.box_contact = None;
+        self.contact_normal_n = 0.0;
+        self.contact_force_w = Vec3::ZERO;
+        if self.pos.z < FOOT_REACH_M + 1e-3 || self.near_box {
+            let (f, tau_w) = self.surface_contacts(env, step);
+            self.contact_force_w = f;
+            f_other += f;
+            torque_b += q.inverse_rotate(tau_w);
+        }
+
+        // Rotation: J ω̇ = (J ω) × ω + τ, semi-implicit; exact quaternion step with the new ω.
+        let jw = self.omega.mul_elem(INERTIA_KG_M2);
+        let omega_dot = (jw.cross(self.omega) + torque_b).mul_elem(env.inv_inertia);
+        let omega = (self.omega + omega_dot * dt)
+            .finite_or_zero()
+            .clamp_norm(BODY_RATE_GUARD_RAD_S);
+        self.omega = omega;
+        self.world_from_body = q.integrate_body_rate(omega, dt);
+
+        // Translation: m p̈ = −m g e3 + R (T e3) + f, semi-implicit Euler.
+        let acc = (q.z_axis() * thrust_total + f_other) * self.inv_mass - Vec3::Z * GRAVITY_M_S2;
+        let vel = (self.vel + acc * dt)
+            .finite_or_zero()
+            .clamp_norm(SPEED_GUARD_M_S);
+        self.vel = vel;
+        self.pos = (self.pos + vel * dt).finite_or_zero();
+        self.thrust_total_n = thrust_total;
+        self.f_other_w = f_other.finite_or_zero();
+    }
+
+    /// Spring-damper contacts of the 4 feet against the floor and every box: total force [N] and
+    /// torque about the centre of mass [N·m], both world frame.
+    fn surface_contacts(&mut self, env: &Env, step: u64) -> (Vec3, Vec3) {
+        let q = self.world_from_body;
+        let omega_w = q.rotate(self.omega);
+        let mut force = Vec3::ZERO;
+        let mut torque = Vec3::ZERO;
+        for foot in FOOT_POINTS_BODY_M {
+            let r = q.rotate(foot);
+            let p = self.pos + r;
+            let v = self.vel + omega_w.cross(r);
+            if p.z < 0.0 {
+                let f = self.foot_force(Vec3::Z, -p.z, v);
+                force += f;
+                torque += r.cross(f);
+                self.floor_contact = true;
+            }
+            if self.near_box {
+                for (bi, b) in env.boxes.iter().enumerate() {
+                    if let Some((n, depth)) = box_penetration(p, b) {
+                        let f = self.foot_force(n, depth, v);
+                        force += f;
+                        torque += r.cross(f);
+                        if self.box_contact.is_none() {
+                            self.box_contact = Some(bi as u16);
+                        }
+                        if self.first_box_contact_step.is_none() {
+                            self.first_box_contact_step = Some(step);
+                        }
+                    }
+                }
+            }
+        }
+        (force, torque)
+    }
+
+    /// Force on one foot [N]: normal spring-damper (never pulling), friction damper capped at `μN`.
+    #[inline]
+    fn foot_force(&mut self, n: Vec3, depth: f32, v: Vec3) -> Vec3 {
+        let vn = v.dot(n);
+        let f_n = (self.k_foot * depth - self.c_foot * vn).max(0.0);
+        self.contact_normal_n += f_n;
+        let vt = v - n * vn;
+        let mut ft = vt * (-FRICTION_DAMPING_N_S_M);
+        let cap = FRICTION_COEFFICIENT * f_n;
+        let ft2 = ft.norm_squared();
+        if ft2 > cap * cap {
+            ft = if ft2 > 0.0 {
+                ft * (cap / ft2.sqrt())
+            } else {
+                Vec3::ZERO
+            };
+        }
+        n * f_n + ft
+    }
+}
+
+/// If `p` is inside box `b`: the outward normal of the face of least penetration and the depth.
+#[inline]
+pub(crate) fn box_penetration(p: Vec3, b: &BoxObstacle) -> Option<(Vec3, f32)> {
+    let inside = p.x > b.min_m.x
+        && p.x < b.max_m.x
+        && p.y > b.min_m.y
+        && p.y < b.max_m.y
+        && p.z > b.min_m.z
+        && p.z < b.max_m.z;
+    if !inside {
+        return None;
+    }
+    let faces = [
+        (b.max_m.z - p.z, Vec3::Z),
+        (p.z - b.min_m.z, -Vec3::Z),
+        (b.max_m.x - p.x, Vec3::X),
+        (p.x - b.min_m.x, -Vec3::X),
+        (b.max_m.y - p.y, Vec3::Y),
+        (p.y - b.min_m.y, -Vec3::Y),
+    ];
+    let mut best = faces[0];
+    for f in &faces[1..] {
+        if f.0 < best.0 {
+            best = *f;
+        }
+    }
+    Some((best.1, best.0))
+}
+
+/// Spring-damper force on drone `b` from drone `a` [N] (the opposite acts on `a`): spheres of
+/// radius [`DRONE_RADIUS_M`], never pulling.
+#[inline]
+pub(crate) fn pair_force(a: &Drone, b: &Drone) -> Option<Vec3> {
+    let d = b.pos - a.pos;
+    let dist2 = d.norm_squared();
+    let reach = 2.0 * DRONE_RADIUS_M;
+    if dist2 >= reach * reach {
+        return None;
+    }
+    let dist = dist2.sqrt();
+    let n = d.try_normalize().unwrap_or(Vec3::Z);
+    let vn = (b.vel - a.vel).dot(n);
+    let f =
+        (DRONE_CONTACT_STIFFNESS_N_M * (reach - dist) - DRONE_CONTACT_DAMPING_N_S_M * vn).max(0.0);
+    Some(n * f)
+}

@@ -1,0 +1,428 @@
+//! The world: N drones, each with its firmware in the loop, stepped at a fixed physics rate.
+//!
+//! Time is the integer step counter; nothing reads the clock. Drones step independently, each
+//! with its own RNG stream, except groups ("islands") that the broad phase finds could touch
+//! within the next firmware tick: those step together, on one thread, with per-step pair forces.
+//! So threads meet once per firmware tick, and the result does not depend on the thread count.
+
+use crate::broadphase::{BroadPhase, Islands};
+use crate::config::{ConfigError, DroneSpawn, FIRMWARE_HZ, WorldConfig, check};
+use crate::constants::DRONE_RADIUS_M;
+use crate::drone::{Drone, Env, NO_ISLAND, PushProfile, StepPlan, pair_force};
+use rayon::prelude::*;
+use swarmdeck_firmware::math::{Quat, Vec3};
+use swarmdeck_firmware::{Command, CommandError, Event, Firmware, TickInput};
+
+/// A scheduled push on one drone: force `force_n` at the centre of mass with a half-sine profile
+/// `force_n · sin(π (t − start_s) / duration_s)` for `t ∈ [start_s, start_s + duration_s)`.
+/// Its impulse is `force_n · duration_s · 2/π`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Push {
+    /// Drone index.
+    pub drone: usize,
+    /// Start [s] of simulated time.
+    pub start_s: f64,
+    /// Duration [s].
+    pub duration_s: f64,
+    /// Peak force [N], world frame.
+    pub force_n: Vec3,
+}
+
+/// The true state of one drone (what a perfect observer sees), after the latest physics step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GroundTruth {
+    /// Centre of mass [m], world frame.
+    pub position_m: Vec3,
+    /// Velocity [m/s], world frame.
+    pub velocity_m_s: Vec3,
+    /// Attitude: rotates body vectors into the world frame.
+    pub world_from_body: Quat,
+    /// Body angular rate [rad/s], body frame.
+    pub body_rate_rad_s: Vec3,
+    /// Thrust of motors M1..M4 [N].
+    pub motor_thrust_n: [f32; 4],
+    /// PWM the motors are being driven with (firmware output or override).
+    pub motor_pwm: [u16; 4],
+    /// A foot touched the floor in the latest step.
+    pub floor_contact: bool,
+    /// The lowest-index box a foot touched in the latest step.
+    pub box_contact: Option<usize>,
+    /// Touching another drone in the latest step.
+    pub drone_contact: bool,
+    /// Sum of the feet's normal forces (floor and boxes) [N].
+    pub contact_normal_force_n: f32,
+    /// Total surface contact force (floor and boxes, normal and friction) [N], world frame.
+    pub contact_force_n: Vec3,
+    /// Time of the first physics step in which a foot touched any box [s].
+    pub first_box_contact_s: Option<f64>,
+    /// Battery terminal voltage under load [V].
+    pub battery_v: f32,
+    /// Battery current [A].
+    pub current_a: f32,
+    /// State of charge, 0..=1.
+    pub state_of_charge: f32,
+    /// Mass [kg].
+    pub mass_kg: f32,
+}
+
+/// The simulated world.
+pub struct World {
+    config: WorldConfig,
+    env: Env,
+    drones: Vec<Drone>,
+    step: u64,
+    fw_div: u32,
+    mocap_div: u32,
+    broad: BroadPhase,
+    islands: Islands,
+    pool: Option<rayon::ThreadPool>,
+    threads: usize,
+}
+
+impl core::fmt::Debug for World {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("World")
+            .field("drones", &self.drones.len())
+            .field("step", &self.step)
+            .field("physics_hz", &self.config.physics_hz)
+            .field("threads", &self.threads)
+            .finish()
+    }
+}
+
+impl World {
+    /// Builds a world from a validated `config` with one drone per spawn.
+    pub fn new(config: WorldConfig, spawns: &[DroneSpawn]) -> Result<Self, ConfigError> {
+        config.validate()?;
+        for s in spawns {
+            s.validate()?;
+        }
+        let drones = spawns
+            .iter()
+            .enumerate()
+            .map(|(i, s)| Drone::new(&config, s, i))
+            .collect();
+        Ok(Self {
+            env: Env::new(&config),
+            fw_div: config.physics_hz / FIRMWARE_HZ,
+            mocap_div: config.physics_hz / config.mocap.rate_hz,
+            config,
+            drones,
+            step: 0,
+            broad: BroadPhase::default(),
+            islands: Islands::default(),
+            pool: None,
+            threads: 1,
+        })
+    }
+
+    /// The configuration the world was built with.
+    pub fn config(&self) -> &WorldConfig {
+        &self.config
+    }
+
+    /// Number of drones.
+    pub fn drone_count(&self) -> usize {
+        self.drones.len()
+    }
+
+    /// Physics steps taken so far.
+    pub fn step_count(&self) -> u64 {
+        self.step
+    }
+
+    /// Simulated time [s]: step count / physics rate.
+    pub fn time_s(&self) -> f64 {
+        self.step as f64 / f64::from(self.config.physics_hz)
+    }
+
+    /// Physics step length [s].
+    pub fn dt_s(&self) -> f64 {
+        1.0 / f64::from(self.config.physics_hz)
+    }
+
+    /// Sets the number of worker threads: 1 steps serially on the caller's thread, 0 uses all
+    /// cores. Results are bit-identical for every setting. If a pool cannot be built the world
+    /// stays serial. Returns the thread count in force.
+    pub fn set_threads(&mut self, threads: usize) -> usize {
+        let t = if threads == 0 {
+            std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(1)
+        } else {
+            threads
+        };
+        if t <= 1 {
+            self.pool = None;
+            self.threads = 1;
+        } else {
+            match rayon::ThreadPoolBuilder::new().num_threads(t).build() {
+                Ok(pool) => {
+                    self.pool = Some(pool);
+                    self.threads = t;
+                }
+                Err(_) => {
+                    self.pool = None;
+                    self.threads = 1;
+                }
+            }
+        }
+        self.threads
+    }
+
+    /// The thread count in force.
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
+
+    /// Forwards a command to drone `drone`'s firmware (`OutOfRange` for an unknown drone).
+    pub fn command(&mut self, drone: usize, command: Command) -> Result<(), CommandError> {
+        self.drones
+            .get_mut(drone)
+            .ok_or(CommandError::OutOfRange)?
+            .fw
+            .command(command)
+    }
+
+    /// Drone `i`'s firmware.
+    pub fn firmware(&self, i: usize) -> Option<&Firmware> {
+        self.drones.get(i).map(|d| &d.fw)
+    }
+
+    /// Drone `i`'s firmware, mutable (to set parameters from host code).
+    pub fn firmware_mut(&mut self, i: usize) -> Option<&mut Firmware> {
+        self.drones.get_mut(i).map(|d| &mut d.fw)
+    }
+
+    /// The input drone `i`'s firmware got on its latest tick (diagnostics, tests).
+    pub fn last_tick_input(&self, i: usize) -> Option<&TickInput> {
+        self.drones.get(i).map(|d| &d.last_input)
+    }
+
+    /// Drone `i`'s true state.
+    pub fn ground_truth(&self, i: usize) -> Option<GroundTruth> {
+        let hz = f64::from(self.config.physics_hz);
+        self.drones.get(i).map(|d| GroundTruth {
+            position_m: d.pos,
+            velocity_m_s: d.vel,
+            world_from_body: d.world_from_body,
+            body_rate_rad_s: d.omega,
+            motor_thrust_n: d.thrust_n,
+            motor_pwm: d.pwm,
+            floor_contact: d.floor_contact,
+            box_contact: d.box_contact.map(usize::from),
+            drone_contact: d.drone_contact,
+            contact_normal_force_n: d.contact_normal_n,
+            contact_force_n: d.contact_force_w,
+            first_box_contact_s: d.first_box_contact_step.map(|s| s as f64 / hz),
+            battery_v: d.battery.loaded_v,
+            current_a: d.battery.current_a,
+            state_of_charge: d.battery.soc,
+            mass_kg: d.mass_kg,
+        })
+    }
+
+    /// Test and bench hook: drive drone `drone`'s motors with fixed PWM instead of its firmware's
+    /// output (`None` hands them back). The firmware keeps ticking; its output is ignored.
+    /// Applied from the next firmware tick.
+    pub fn set_motor_override(
+        &mut self,
+        drone: usize,
+        pwm: Option<[u16; 4]>,
+    ) -> Result<(), ConfigError> {
+        self.drones
+            .get_mut(drone)
+            .ok_or(ConfigError::NoSuchDrone(drone))?
+            .motor_override = pwm;
+        Ok(())
+    }
+
+    /// Sets the constant wind force on every drone [N], world frame.
+    pub fn set_wind(&mut self, force_n: Vec3) -> Result<(), ConfigError> {
+        for c in force_n.to_array() {
+            check("wind_force_n", c, -100.0, 100.0)?;
+        }
+        self.config.wind_force_n = force_n;
+        self.env.wind_force_n = force_n;
+        Ok(())
+    }
+
+    /// Schedules a push. A push starting in the past is clipped to what remains of it.
+    pub fn add_push(&mut self, push: Push) -> Result<(), ConfigError> {
+        let bad = |field, value: f64| ConfigError::Value { field, value };
+        if !(push.start_s.is_finite() && push.start_s >= 0.0 && push.start_s < 1e7) {
+            return Err(bad("push.start_s", push.start_s));
+        }
+        if !(push.duration_s.is_finite() && push.duration_s > 0.0 && push.duration_s < 1e5) {
+            return Err(bad("push.duration_s", push.duration_s));
+        }
+        for c in push.force_n.to_array() {
+            check("push.force_n", c, -1e3, 1e3)?;
+        }
+        let hz = f64::from(self.config.physics_hz);
+        let start_step = (push.start_s * hz).round() as u64;
+        let len = ((push.duration_s * hz).round() as u64).max(1);
+        let d = self
+            .drones
+            .get_mut(push.drone)
+            .ok_or(ConfigError::NoSuchDrone(push.drone))?;
+        d.pushes.push(PushProfile {
+            start_step,
+            end_step: start_step + len,
+            rad_per_step: core::f32::consts::PI / len as f32,
+            force_n: push.force_n,
+        });
+        Ok(())
+    }
+
+    /// Takes every firmware event so far as `(time [s], drone, event)`, in time order (ties by
+    /// drone index, then in the order the firmware gave them).
+    pub fn drain_events(&mut self) -> Vec<(f64, usize, Event)> {
+        let hz = f64::from(self.config.physics_hz);
+        let mut all: Vec<(u64, usize, usize, Event)> = Vec::new();
+        for (i, d) in self.drones.iter_mut().enumerate() {
+            for (seq, (step, e)) in d.events.drain(..).enumerate() {
+                all.push((step, i, seq, e));
+            }
+        }
+        all.sort_by_key(|&(s, i, seq, _)| (s, i, seq));
+        all.into_iter()
+            .map(|(s, i, _, e)| (s as f64 / hz, i, e))
+            .collect()
+    }
+
+    /// One physics step.
+    pub fn step(&mut self) {
+        self.run_steps(1);
+    }
+
+    /// `n` physics steps.
+    pub fn run_steps(&mut self, n: u64) {
+        let mut left = n;
+        let div = u64::from(self.fw_div);
+        while left > 0 {
+            let phase = self.step % div;
+            if phase == 0 {
+                self.update_islands();
+            }
+            let len = left.min(div - phase);
+            self.run_segment(len as u32, phase == 0);
+            self.step += len;
+            left -= len;
+        }
+    }
+
+    /// Runs for `secs` [s] of simulated time (rounded to whole steps; nothing for a negative or
+    /// non-finite duration).
+    pub fn run_for(&mut self, secs: f64) {
+        if secs.is_finite() && secs > 0.0 {
+            let n = (secs * f64::from(self.config.physics_hz)).round();
+            self.run_steps(n.min(1e15) as u64);
+        }
+    }
+
+    fn update_islands(&mut self) {
+        // Everything a drone can travel before the next refresh, plus slack for what it can gain
+        // in speed meanwhile (5 m/s per tick: far more than thrust or a push gives).
+        let tick_s = 1.0 / FIRMWARE_HZ as f32;
+        let slack = 0.01;
+        self.broad.set_spheres(
+            self.drones
+                .iter()
+                .map(|d| (d.pos, DRONE_RADIUS_M + d.vel.norm() * tick_s + slack)),
+        );
+        let old_count = self.islands.count();
+        for i in 0..old_count {
+            let range = self.islands.starts[i] as usize..self.islands.starts[i + 1] as usize;
+            for &m in &self.islands.members[range] {
+                self.drones[m as usize].island = NO_ISLAND;
+            }
+        }
+        self.broad.compute(&mut self.islands);
+        for i in 0..self.islands.count() {
+            let range = self.islands.starts[i] as usize..self.islands.starts[i + 1] as usize;
+            for &m in &self.islands.members[range] {
+                self.drones[m as usize].island = i as u32;
+            }
+        }
+    }
+
+    fn run_segment(&mut self, len: u32, tick_at_start: bool) {
+        let s0 = self.step;
+        let md = u64::from(self.mocap_div);
+        let mut mocap_mask = 0u64;
+        for k in 0..len {
+            if (s0 + u64::from(k)).is_multiple_of(md) {
+                mocap_mask |= 1 << k;
+            }
+        }
+        let plan = StepPlan {
+            s0,
+            len,
+            tick_at_start,
+            mocap_mask,
+        };
+        let env = &self.env;
+        let solo = |d: &mut Drone| {
+            if d.island == NO_ISLAND {
+                d.run(env, &plan);
+            }
+        };
+        match &self.pool {
+            Some(pool) if self.drones.len() > 1 => {
+                let chunk = self.drones.len().div_ceil(self.threads * 4).max(1);
+                pool.install(|| {
+                    self.drones
+                        .par_chunks_mut(chunk)
+                        .for_each(|c| c.iter_mut().for_each(solo))
+                });
+            }
+            _ => self.drones.iter_mut().for_each(solo),
+        }
+        let n_islands = self.islands.count();
+        if n_islands == 0 {
+            return;
+        }
+        let mut buckets: Vec<Vec<&mut Drone>> = (0..n_islands).map(|_| Vec::new()).collect();
+        for d in self.drones.iter_mut() {
+            if d.island != NO_ISLAND {
+                buckets[d.island as usize].push(d);
+            }
+        }
+        let islands = &self.islands;
+        let run_island = |(i, members): (usize, &mut Vec<&mut Drone>)| {
+            let pairs = &islands.pairs
+                [islands.pair_starts[i] as usize..islands.pair_starts[i + 1] as usize];
+            step_island(members, pairs, env, &plan);
+        };
+        match &self.pool {
+            Some(pool) if n_islands > 1 => {
+                pool.install(|| buckets.par_iter_mut().enumerate().for_each(run_island));
+            }
+            _ => buckets.iter_mut().enumerate().for_each(run_island),
+        }
+    }
+}
+
+/// Steps one island's drones together through the plan, with pair forces every physics step.
+fn step_island(members: &mut [&mut Drone], pairs: &[(u32, u32)], env: &Env, plan: &StepPlan) {
+    let mut forces = vec![Vec3::ZERO; members.len()];
+    let mut touching = vec![false; members.len()];
+    for k in 0..plan.len {
+        forces.iter_mut().for_each(|f| *f = Vec3::ZERO);
+        touching.iter_mut().for_each(|t| *t = false);
+        for &(a, b) in pairs {
+            let (a, b) = (a as usize, b as usize);
+            if let Some(f) = pair_force(members[a], members[b]) {
+                forces[b] += f;
+                forces[a] -= f;
+                touching[a] = true;
+                touching[b] = true;
+            }
+        }
+        for ((d, f), t) in members.iter_mut().zip(&forces).zip(&touching) {
+            d.drone_contact = *t;
+            d.step_once(env, plan, k, *f);
+        }
+    }
+}
