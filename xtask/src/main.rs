@@ -275,11 +275,15 @@ fn bench_peers(args: &[OsString]) -> Result<()> {
     }
     let root = workspace_root();
     let script = root.join(PEERS_SCRIPT);
+    let script = script.canonicalize().unwrap_or(script);
     if !script.is_file() {
         bail!("peer benchmark script not found at {}", script.display());
     }
     let out = match args.first() {
-        Some(path) => PathBuf::from(path),
+        // The script runs in the workspace root: anchor a relative path where we were started.
+        Some(path) => env::current_dir()
+            .context("reading the current directory")?
+            .join(path),
         None => {
             let dir = root.join("out");
             std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
