@@ -10,7 +10,7 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::{CommandFactory, Parser, Subcommand, ValueEnum};
 use swarmdeck_sim::scenario::{self, Controller, ScenarioConfig, ScenarioName, ScenarioReport};
 
@@ -96,7 +96,7 @@ struct BenchSimArgs {
     /// Worker threads (0 = all cores).
     #[arg(long, default_value_t = 1)]
     threads: usize,
-    /// Timed wall-clock window [s].
+    /// Simulated seconds timed, after 1 s of untimed warm-up [s].
     #[arg(long, default_value_t = 5.0, value_parser = parse_bench_secs)]
     secs: f64,
 }
@@ -261,14 +261,9 @@ fn run_bench_sim(args: &BenchSimArgs) -> Result<()> {
 }
 
 /// Runs the hover-swarm benchmark and returns its result as one JSON line.
-///
-/// Calls `swarmdeck_sim::bench::run_hover_bench(n_drones, threads, secs) -> SimBenchResult`.
 fn hover_bench_json(n_drones: usize, threads: usize, secs: f64) -> Result<String> {
-    // Waiting for `swarmdeck_sim::bench` (sim/src/bench.rs). Once it exists this body becomes:
-    //     let result = swarmdeck_sim::bench::run_hover_bench(n_drones, threads, secs);
-    //     serde_json::to_string(&result).context("serialising the benchmark result")
-    let _ = (n_drones, threads, secs);
-    bail!("`bench sim` is not available yet: swarmdeck_sim::bench::run_hover_bench is not written")
+    let result = swarmdeck_sim::bench::run_hover_bench(n_drones, threads, secs);
+    serde_json::to_string(&result).context("serialising the benchmark result")
 }
 
 fn parse_scenario_name(name: &str) -> Result<ScenarioName, String> {
