@@ -87,8 +87,8 @@ impl AttitudeController {
         gains: &AttitudeGains,
         dt_s: f32,
     ) -> Vec3 {
-        let q_di = q_di.normalize_or_identity();
-        let q_bi = q_bi.normalize_or_identity();
+        let q_di = q_di.renormalize();
+        let q_bi = q_bi.renormalize();
         let omega = omega_rad_s.finite_or_zero();
         // Pre-filter.
         let e_f = error_vector(q_di.conjugate() * self.q_df);

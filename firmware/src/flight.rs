@@ -12,7 +12,7 @@ use crate::attitude::{AttitudeController, AttitudeGains};
 use crate::detect::{CollisionDetector, CollisionGains, landing_detected};
 use crate::filters::{LowPass, ThirdOrderFilter};
 use crate::math::{Quat, Vec3, finite_or, wrap_pi};
-use crate::motor::pwm_command;
+use crate::motor::pwm_commands;
 use crate::params::{ParamError, Params};
 use crate::position::{PositionController, PositionGains, desired_attitude};
 use crate::state_machine::{Trigger, next_state};
@@ -512,7 +512,9 @@ impl Firmware {
             Some(pose)
                 if pose.position_m.is_finite() && pose.position_m.norm() < POSITION_LIMIT_M =>
             {
-                if let Some(q) = pose.mocap_from_marker.try_normalize() {
+                let q = pose.mocap_from_marker;
+                if q.is_finite() && q.norm_squared() > 1e-6 {
+                    // The AHRS normalises it.
                     pose_q = Some(q * self.derived.marker_from_body);
                     self.pose_position_m = pose.position_m;
                     self.pose_age_ticks = 0;
@@ -819,15 +821,12 @@ impl Firmware {
         self.attitude
             .observe(self.allocation.torque_nm, self.gyro_filtered, g, DT_ATT_S);
         self.torque_nm = tau;
-        let (v, v_ref) = (self.battery_v, self.params.pwm_ref_v);
-        let m = &self.allocation.motor_thrust_n;
         self.motors = MotorOutput {
-            pwm: [
-                pwm_command(m[0], v, v_ref),
-                pwm_command(m[1], v, v_ref),
-                pwm_command(m[2], v, v_ref),
-                pwm_command(m[3], v, v_ref),
-            ],
+            pwm: pwm_commands(
+                self.allocation.motor_thrust_n,
+                self.battery_v,
+                self.params.pwm_ref_v,
+            ),
         };
     }
 

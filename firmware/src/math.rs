@@ -341,7 +341,20 @@ impl Quat {
             (ca, sa / a)
         };
         let dq = Self::new(c, half.x * s, half.y * s, half.z * s);
-        (self * dq).normalize_or_identity()
+        (self * dq).renormalize()
+    }
+
+    /// Normalises a quaternion that is already close to unit length with one Newton step
+    /// (`q (3 − |q|²) / 2`, no square root or division); falls back to a full normalisation,
+    /// or the identity, when it is not close.
+    #[inline]
+    pub fn renormalize(self) -> Self {
+        let n2 = self.norm_squared();
+        if (n2 - 1.0).abs() < 1e-3 {
+            self * (1.5 - 0.5 * n2)
+        } else {
+            self.normalize_or_identity()
+        }
     }
     /// Rotation angle [rad] in `[0, π]` between `self` and `other`.
     pub fn angle_to(self, other: Self) -> f32 {

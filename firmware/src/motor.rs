@@ -30,24 +30,33 @@ pub fn pwm_at_ref_from_thrust(thrust_n: f32) -> f32 {
         return 0.0;
     }
     let disc = FIT_B * FIT_B + 4.0 * FIT_A * (thrust_n - FIT_C);
-    (libm::sqrtf(disc) - FIT_B) / (2.0 * FIT_A)
+    (libm::sqrtf(disc) - FIT_B) * (0.5 / FIT_A)
 }
 
 /// PWM command for `thrust_n` [N] at battery voltage `battery_v` [V], compensated to
 /// `ref_v` [V]. Zero thrust (or garbage) gives zero PWM.
 #[inline]
 pub fn pwm_command(thrust_n: f32, battery_v: f32, ref_v: f32) -> u16 {
+    pwm_commands([thrust_n; 4], battery_v, ref_v)[0]
+}
+
+/// [`pwm_command`] for the four motors at once (the compensation ratio is computed once).
+#[inline]
+pub fn pwm_commands(thrust_n: [f32; 4], battery_v: f32, ref_v: f32) -> [u16; 4] {
     let v = if battery_v.is_finite() {
         battery_v.clamp(2.5, 4.5)
     } else {
         ref_v
     };
-    let p = pwm_at_ref_from_thrust(thrust_n) * ref_v / v;
-    if p.is_finite() {
-        p.clamp(0.0, 65535.0) as u16
-    } else {
-        0
-    }
+    let ratio = ref_v / v;
+    thrust_n.map(|t| {
+        let p = pwm_at_ref_from_thrust(t) * ratio;
+        if p.is_finite() {
+            p.clamp(0.0, 65535.0) as u16
+        } else {
+            0
+        }
+    })
 }
 
 #[cfg(test)]
