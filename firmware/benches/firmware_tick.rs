@@ -1,6 +1,7 @@
 //! Firmware cost per tick: the 500 Hz attitude tick (AHRS + attitude control + observer +
 //! allocation + PWM), the 100 Hz position step (filters, force observer, force law, desired
 //! attitude, collision filter), and a whole `Firmware::tick` averaged over a 100 Hz period.
+#![allow(missing_docs, reason = "criterion's macros generate undocumented items")]
 
 use criterion::{Criterion, Throughput, black_box, criterion_group, criterion_main};
 use swarmdeck_firmware::ahrs::{Ahrs, AhrsGains};
@@ -45,7 +46,7 @@ fn attitude_tick(c: &mut Criterion) {
         b.iter(|| {
             k = k.wrapping_add(1);
             // Half the ticks carry a mocap pose (250 Hz poses into the 500 Hz loop).
-            let pose = if k % 2 == 0 { Some(mocap) } else { None };
+            let pose = if k.is_multiple_of(2) { Some(mocap) } else { None };
             let gyro = Vec3::new(0.01, -0.02, 0.005);
             let accel = Vec3::new(0.1, 0.2, 9.7);
             ahrs.update(
@@ -132,7 +133,7 @@ fn attitude_tick(c: &mut Criterion) {
     group.bench_function("firmware_tick_x5", |b| {
         b.iter(|| {
             for i in 0..5 {
-                black_box(fw.tick(black_box(&input(if i % 2 == 0 {
+                black_box(fw.tick(black_box(&input(if i.is_multiple_of(2) {
                     Some(pose)
                 } else {
                     None
