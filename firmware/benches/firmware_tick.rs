@@ -132,7 +132,7 @@ fn attitude_tick(c: &mut Criterion) {
     group.throughput(Throughput::Elements(5));
     group.bench_function("firmware_tick_x5", |b| {
         b.iter(|| {
-            for i in 0..5 {
+            for i in 0..5u32 {
                 black_box(fw.tick(black_box(&input(if i.is_multiple_of(2) {
                     Some(pose)
                 } else {
