@@ -25,6 +25,9 @@ pub struct SimBenchResult {
 }
 
 /// A world of `n_drones` resting on a 1 m grid, each commanded to take off to 0.6 m.
+///
+/// The firmware refuses a take-off before it has a fresh mocap pose, so the world first runs
+/// 0.1 s on the ground, then the take-off is commanded.
 pub fn hover_world(n_drones: usize, threads: usize) -> Option<World> {
     let side = (n_drones as f64).sqrt().ceil().max(1.0) as usize;
     let spawns: Vec<DroneSpawn> = (0..n_drones)
@@ -32,6 +35,7 @@ pub fn hover_world(n_drones: usize, threads: usize) -> Option<World> {
         .collect();
     let mut world = World::new(WorldConfig::default(), &spawns).ok()?;
     world.set_threads(threads);
+    world.run_for(0.1);
     for i in 0..n_drones {
         // A refused take-off only changes what is measured, not whether it can be.
         let _ = world.command(i, Command::Takeoff { height_m: 0.6 });

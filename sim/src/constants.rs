@@ -69,8 +69,18 @@ pub const FOOT_POINTS_BODY_M: [Vec3; 4] = [
     Vec3::new(0.032, 0.032, -0.01),
 ];
 
-/// Largest distance of a foot point from the centre of mass [m] (`√(2·0.032² + 0.01²)`, rounded up).
-pub const FOOT_REACH_M: f32 = 0.0464;
+/// Contact points on top of the body [m] (motor bells and battery), used only when the drone is
+/// tilted past 70°, so that an upside-down drone rests on its top instead of sinking into the floor.
+pub const TOP_POINTS_BODY_M: [Vec3; 4] = [
+    Vec3::new(0.032, -0.032, 0.015),
+    Vec3::new(-0.032, -0.032, 0.015),
+    Vec3::new(-0.032, 0.032, 0.015),
+    Vec3::new(0.032, 0.032, 0.015),
+];
+
+/// Largest distance of a contact point from the centre of mass [m] (`√(2·0.032² + 0.015²)`,
+/// rounded up).
+pub const FOOT_REACH_M: f32 = 0.048;
 
 /// Height of the centre of mass above a surface the drone rests on level [m]: the foot depth.
 /// The contact springs sag by `g / ω_n²` ≈ 0.44 mm below that (see [`CONTACT_OMEGA_N_RAD_S`]).

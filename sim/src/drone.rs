@@ -120,6 +120,18 @@ pub(crate) struct PushProfile {
     pub force_n: Vec3,
 }
 
+/// Feet then top points.
+const CONTACT_POINTS_ALL: [Vec3; 8] = [
+    FOOT_POINTS_BODY_M[0],
+    FOOT_POINTS_BODY_M[1],
+    FOOT_POINTS_BODY_M[2],
+    FOOT_POINTS_BODY_M[3],
+    TOP_POINTS_BODY_M[0],
+    TOP_POINTS_BODY_M[1],
+    TOP_POINTS_BODY_M[2],
+    TOP_POINTS_BODY_M[3],
+];
+
 /// Not in any island.
 pub(crate) const NO_ISLAND: u32 = u32::MAX;
 
@@ -491,14 +503,20 @@ impl Drone {
         self.f_other_w = f_other.finite_or_zero();
     }
 
-    /// Spring-damper contacts of the 4 feet against the floor and every box: total force [N] and
+    /// Spring-damper contacts of the feet (and, when tilted far, the top points) against the floor and every box: total force [N] and
     /// torque about the centre of mass [N·m], both world frame.
     fn surface_contacts(&mut self, env: &Env, step: u64) -> (Vec3, Vec3) {
         let q = self.world_from_body;
         let omega_w = q.rotate(self.omega);
         let mut force = Vec3::ZERO;
         let mut torque = Vec3::ZERO;
-        for foot in FOOT_POINTS_BODY_M {
+        // Top points only when tilted past 70° (body z·world z < cos 70°).
+        let points: &[Vec3] = if q.z_axis().z < 0.342 {
+            &CONTACT_POINTS_ALL
+        } else {
+            &FOOT_POINTS_BODY_M
+        };
+        for &foot in points {
             let r = q.rotate(foot);
             let p = self.pos + r;
             let v = self.vel + omega_w.cross(r);
