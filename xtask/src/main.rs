@@ -383,3 +383,30 @@ fn fmt_duration(d: Duration) -> String {
         format!("{}m{:04.1}s", secs as u64 / 60, secs % 60.0)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn test_steps_have_unique_names_and_install_targets_first() {
+        let steps = test_steps();
+        let mut names: Vec<&str> = steps.iter().map(|s| s.name).collect();
+        assert_eq!(names.first(), Some(&"rustup targets"));
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), steps.len());
+    }
+
+    #[test]
+    fn durations_print_in_seconds_then_minutes() {
+        assert_eq!(fmt_duration(Duration::from_millis(1300)), "1.3s");
+        assert_eq!(fmt_duration(Duration::from_secs(130)), "2m10.0s");
+    }
+
+    #[test]
+    fn workspace_root_holds_the_workspace_manifest() {
+        assert!(workspace_root().join("Cargo.toml").is_file());
+        assert!(workspace_root().join("xtask").is_dir());
+    }
+}
