@@ -106,11 +106,19 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
+        // A closed stdout (`swarmdeck ... | head`) ends the run quietly.
+        Err(err) if is_broken_pipe(&err) => ExitCode::SUCCESS,
         Err(err) => {
             eprintln!("swarmdeck: error: {err:#}");
             ExitCode::FAILURE
         }
     }
+}
+
+fn is_broken_pipe(err: &anyhow::Error) -> bool {
+    err.chain()
+        .filter_map(|cause| cause.downcast_ref::<std::io::Error>())
+        .any(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
 }
 
 fn run(cli: Cli) -> Result<()> {
@@ -134,6 +142,7 @@ fn run_scenario(args: &ScenarioArgs) -> Result<()> {
         drones: args.drones,
         mocap_tilt_deg: args.mocap_tilt_deg,
         controller: args.controller.into(),
+        ..ScenarioConfig::default()
     };
     let report = scenario::run(args.name, &config);
     if args.json {
@@ -201,7 +210,24 @@ fn summary(report: &ScenarioReport) -> String {
         );
     }
     let _ = writeln!(out, "max tilt:  {:.2}°", report.max_tilt_deg);
-    let _ = writeln!(out, "events:    {}", report.events.len());
+    // Counts per kind, in order of first appearance.
+    let mut kinds: Vec<(&str, usize)> = Vec::new();
+    for event in &report.events {
+        match kinds.iter_mut().find(|(kind, _)| *kind == event.kind) {
+            Some((_, count)) => *count += 1,
+            None => kinds.push((&event.kind, 1)),
+        }
+    }
+    let kinds: Vec<String> = kinds
+        .iter()
+        .map(|(kind, count)| format!("{kind} {count}"))
+        .collect();
+    let by_kind = if kinds.is_empty() {
+        String::new()
+    } else {
+        format!(" ({})", kinds.join(", "))
+    };
+    let _ = writeln!(out, "events:    {}{by_kind}", report.events.len());
     const SHOWN_EVENTS: usize = 10;
     for event in report.events.iter().take(SHOWN_EVENTS) {
         let _ = writeln!(
@@ -315,6 +341,7 @@ fn parse_bench_secs(text: &str) -> Result<f64, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use swarmdeck_sim::scenario::ScenarioEvent;
 
     fn parse(args: &[&str]) -> Result<Cli, clap::Error> {
         Cli::try_parse_from(std::iter::once("swarmdeck").chain(args.iter().copied()))
@@ -421,5 +448,23 @@ mod tests {
         assert!(text.contains("motors stopped: yes"));
         assert!(text.contains("8 pushes, 7 detected, 0 false detections"));
         assert!(text.contains("5.0 % of the step"));
+        report.events = [
+            "takeoff_complete",
+            "collision_detected",
+            "collision_detected",
+        ]
+        .into_iter()
+        .enumerate()
+        .map(|(i, kind)| ScenarioEvent {
+            t_s: i as f64,
+            drone: 0,
+            kind: kind.into(),
+        })
+        .collect();
+        let text = summary(&report);
+        assert!(
+            text.contains("events:    3 (takeoff_complete 1, collision_detected 2)"),
+            "{text}"
+        );
     }
 }

@@ -25,6 +25,11 @@ const PANEL_GAP: f64 = 34.0;
 /// Bottom margin below the last panel's tick labels, room for the time label [px].
 const MARGIN_BOTTOM: f64 = 28.0;
 
+/// Events of one kind closer together than this are drawn as one span [s].
+const EVENT_MERGE_GAP_S: f64 = 0.25;
+/// Closest two event labels may be on the top panel [px].
+const EVENT_LABEL_SPACING_PX: f64 = 12.0;
+
 /// Colours of the x, y, z axes (and roll, pitch).
 const AXIS_COLOURS: [&str; 3] = ["#d62728", "#2ca02c", "#1f77b4"];
 
@@ -178,6 +183,8 @@ pub fn render(title: &str, trace: &[TraceSample], events: &[(f64, &str)]) -> Str
     let to_x =
         |t: f64| MARGIN_LEFT + (t - time_range.0) / (time_range.1 - time_range.0) * plot_width;
 
+    let spans = merge_events(events, time_range);
+
     let mut svg = String::with_capacity(64 * 1024 + trace.len() * 160);
     let _ = writeln!(
         svg,
@@ -242,26 +249,46 @@ pub fn render(title: &str, trace: &[TraceSample], events: &[(f64, &str)]) -> Str
             escape(panel.y_label)
         );
 
-        // Events.
-        for &(t, name) in events {
-            if !t.is_finite() || t < time_range.0 || t > time_range.1 {
-                continue;
+        // Events: one dashed line each, or a shaded span for a burst of the same event.
+        let mut last_label_x = f64::NEG_INFINITY;
+        for span in &spans {
+            let (x0, x1) = (to_x(span.start_s), to_x(span.end_s));
+            let title = if span.count == 1 {
+                format!("{} at {:.3} s", span.name, span.start_s)
+            } else {
+                format!(
+                    "{} ×{}, {:.3} s to {:.3} s",
+                    span.name, span.count, span.start_s, span.end_s
+                )
+            };
+            let _ = write!(svg, r#"<g class="event"><title>{}</title>"#, escape(&title));
+            if span.count > 1 {
+                let _ = write!(
+                    svg,
+                    r##"<rect x="{x0:.2}" y="{top:.2}" width="{:.2}" height="{PANEL_HEIGHT:.2}" fill="#9467bd" fill-opacity="0.15"/>"##,
+                    (x1 - x0).max(1.0)
+                );
             }
-            let x = to_x(t);
             let _ = writeln!(
                 svg,
-                r##"<line class="event" x1="{x:.2}" y1="{top:.2}" x2="{x:.2}" y2="{bottom:.2}" stroke="#9467bd" stroke-width="1" stroke-dasharray="4 2"><title>{}</title></line>"##,
-                escape(&format!("{name} at {t:.3} s"))
+                r##"<line x1="{x0:.2}" y1="{top:.2}" x2="{x0:.2}" y2="{bottom:.2}" stroke="#9467bd" stroke-width="1" stroke-dasharray="4 2"/></g>"##
             );
-            if index == 0 {
+            // Labels on the top panel only, skipping any that would overlap the previous one.
+            if index == 0 && x0 - last_label_x >= EVENT_LABEL_SPACING_PX {
+                last_label_x = x0;
+                let label = if span.count == 1 {
+                    span.name.to_owned()
+                } else {
+                    format!("{} ×{}", span.name, span.count)
+                };
                 let _ = writeln!(
                     svg,
-                    r##"<text x="{:.2}" y="{:.2}" fill="#9467bd" font-size="10" text-anchor="end" transform="rotate(-90 {:.2} {:.2})">{}</text>"##,
-                    x - 3.0,
+                    r##"<text x="{:.2}" y="{:.2}" fill="#9467bd" font-size="10" text-anchor="end" paint-order="stroke" stroke="white" stroke-width="3" transform="rotate(-90 {:.2} {:.2})">{}</text>"##,
+                    x0 - 3.0,
                     top + 6.0,
-                    x - 3.0,
+                    x0 - 3.0,
                     top + 6.0,
-                    escape(name)
+                    escape(&label)
                 );
             }
         }
@@ -315,6 +342,43 @@ pub fn render(title: &str, trace: &[TraceSample], events: &[(f64, &str)]) -> Str
     );
     svg.push_str("</svg>\n");
     svg
+}
+
+/// A run of events of one kind, each within [`EVENT_MERGE_GAP_S`] of the previous one.
+#[derive(Debug, PartialEq)]
+struct EventSpan<'a> {
+    name: &'a str,
+    start_s: f64,
+    end_s: f64,
+    count: usize,
+}
+
+/// Merges bursts of the same event into spans, drops non-finite and out-of-range times, and
+/// returns the spans in time order.
+fn merge_events<'a>(events: &[(f64, &'a str)], time_range: (f64, f64)) -> Vec<EventSpan<'a>> {
+    let mut sorted: Vec<(f64, &str)> = events
+        .iter()
+        .copied()
+        .filter(|&(t, _)| t.is_finite() && t >= time_range.0 && t <= time_range.1)
+        .collect();
+    sorted.sort_by(|a, b| a.1.cmp(b.1).then(a.0.total_cmp(&b.0)));
+    let mut spans: Vec<EventSpan> = Vec::new();
+    for (t, name) in sorted {
+        match spans.last_mut() {
+            Some(span) if span.name == name && t - span.end_s <= EVENT_MERGE_GAP_S => {
+                span.end_s = t;
+                span.count += 1;
+            }
+            _ => spans.push(EventSpan {
+                name,
+                start_s: t,
+                end_s: t,
+                count: 1,
+            }),
+        }
+    }
+    spans.sort_by(|a, b| a.start_s.total_cmp(&b.start_s));
+    spans
 }
 
 /// Writes one `<polyline>` per run of finite points of `points`.
@@ -597,6 +661,25 @@ mod tests {
         let svg = render_report(&report);
         assert_balanced(&svg);
         assert_eq!(svg.matches(r#"class="event""#).count(), 5);
+    }
+
+    #[test]
+    fn bursts_of_one_event_become_one_span() {
+        let mut events: Vec<(f64, &str)> = (0..100)
+            .map(|i| (2.0 + i as f64 * 0.02, "collision"))
+            .collect();
+        events.push((2.5, "landed"));
+        events.push((4.5, "collision"));
+        let spans = merge_events(&events, (0.0, 5.0));
+        assert_eq!(spans.len(), 3);
+        assert_eq!((spans[0].name, spans[0].count), ("collision", 100));
+        assert!((spans[0].end_s - 3.98).abs() < 1e-9);
+        assert_eq!((spans[1].name, spans[1].count), ("landed", 1));
+        assert_eq!((spans[2].start_s, spans[2].count), (4.5, 1));
+        let svg = render("burst", &trace(500), &events);
+        assert_balanced(&svg);
+        assert_eq!(svg.matches(r#"class="event""#).count(), 3 * 5);
+        assert!(svg.contains("collision ×100"));
     }
 
     #[test]
