@@ -1,7 +1,10 @@
 //! Firmware cost per tick: the 500 Hz attitude tick (AHRS + attitude control + observer +
 //! allocation + PWM), the 100 Hz position step (filters, force observer, force law, desired
 //! attitude, collision filter), and a whole `Firmware::tick` averaged over a 100 Hz period.
-#![allow(missing_docs, reason = "criterion's macros generate undocumented items")]
+#![allow(
+    missing_docs,
+    reason = "criterion's macros generate undocumented items"
+)]
 
 use criterion::{Criterion, Throughput, black_box, criterion_group, criterion_main};
 use swarmdeck_firmware::ahrs::{Ahrs, AhrsGains};
@@ -46,7 +49,11 @@ fn attitude_tick(c: &mut Criterion) {
         b.iter(|| {
             k = k.wrapping_add(1);
             // Half the ticks carry a mocap pose (250 Hz poses into the 500 Hz loop).
-            let pose = if k.is_multiple_of(2) { Some(mocap) } else { None };
+            let pose = if k.is_multiple_of(2) {
+                Some(mocap)
+            } else {
+                None
+            };
             let gyro = Vec3::new(0.01, -0.02, 0.005);
             let accel = Vec3::new(0.1, 0.2, 9.7);
             ahrs.update(
@@ -79,6 +86,8 @@ fn attitude_tick(c: &mut Criterion) {
         f_limit_xy_n: p.pos_f_limit_xy_n,
         f_limit_z_n: p.pos_f_limit_z_n,
         fe_limit_n: p.pos_fe_limit_n,
+        meas_lead: p.pos_meas_lead,
+        pose_latency_s: p.pos_pose_latency_s,
     };
     let coll_gains = CollisionGains {
         lpf_gain: 20.0,

@@ -47,6 +47,7 @@ impl LowPass {
 /// `Γ = (I − Φ) e₁` (the steady state of a constant input `u` is `[u, 0, 0]`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ThirdOrderFilter {
+    lambda_rad_s: f32,
     phi: [[f32; 3]; 3],
     gamma: [f32; 3],
     /// Filtered value `p` (position) [same unit as the input].
@@ -83,12 +84,18 @@ impl ThirdOrderFilter {
         }
         let gamma = [1.0 - phi[0][0], -phi[1][0], -phi[2][0]];
         Self {
+            lambda_rad_s,
             phi,
             gamma,
             value: Vec3::ZERO,
             rate: Vec3::ZERO,
             accel: Vec3::ZERO,
         }
+    }
+
+    /// The pole location Λ [rad/s].
+    pub fn lambda_rad_s(&self) -> f32 {
+        self.lambda_rad_s
     }
 
     /// Sets the state to rest at `value`.

@@ -107,6 +107,8 @@ impl Derived {
                 f_limit_xy_n: p.pos_f_limit_xy_n,
                 f_limit_z_n: p.pos_f_limit_z_n,
                 fe_limit_n: p.pos_fe_limit_n,
+                meas_lead: p.pos_meas_lead,
+                pose_latency_s: p.pos_pose_latency_s,
             },
             ahrs: AhrsGains {
                 kp_acc: p.ahrs_kp_acc,
@@ -576,6 +578,10 @@ impl Firmware {
         if self.sum_count > 0 {
             let n = self.sum_count as f32;
             if self.state.motors_enabled() {
+                let mut gains = gains;
+                if self.state == FlightState::Landing && p.land_fdo_z > 0.0 {
+                    gains.fdo.z = p.land_fdo_z;
+                }
                 self.position.observe_force(
                     self.sum_specific_force_world / n,
                     self.sum_thrust_world_n / n,

@@ -115,12 +115,15 @@ param_table! {
     pos_fdo_z: "pos.kDOZ" ["1/s"] (0.0, 50.0) = 3.0, "External-force observer gain z (paper: 3.0).";
     pos_f_limit_xy_n: "pos.fLimitXY" ["N"] (0.0, 1.0) = 0.4, "Limit on |f_x|, |f_y| (paper: 0.4 N).";
     pos_f_limit_z_n: "pos.fLimitZ" ["N"] (0.0, 1.0) = 0.6, "Upper limit on f_z (paper: 0.6 N).";
+    pos_meas_lead: "pos.measLead" ["-"] (0.0, 1.0) = 0.0, "Compensation of the measurement filter's lag (0 = paper, 1 = full).";
+    pos_pose_latency_s: "pos.poseLatency" ["s"] (0.0, 0.1) = 0.0, "Pose latency extrapolated with the filtered velocity (0 = paper).";
     pos_fe_limit_n: "pos.feLimit" ["N"] (0.0, 1.0) = 0.3, "Largest force estimate used for compensation (guards the loop).";
     // --- state machine -------------------------------------------------------------------------
     takeoff_speed_m_s: "sm.takeoffSpeed" ["m/s"] (0.05, 2.0) = 0.5, "Climb rate of the take-off setpoint ramp.";
     land_speed_m_s: "sm.landSpeed" ["m/s"] (0.05, 2.0) = 0.3, "Descent rate of the landing setpoint ramp.";
     goto_speed_m_s: "sm.gotoSpeed" ["m/s"] (0.05, 3.0) = 1.0, "Speed of onboard GoTo moves.";
     land_force_n: "sm.landForce" ["N"] (0.0, 1.0) = 0.11, "Landing threshold on ‖f̂_e‖ (paper: 0.11 N).";
+    land_fdo_z: "sm.landKDOZ" ["1/s"] (0.0, 50.0) = 0.0, "Force-observer z gain while landing (0 = keep pos.kDOZ, the paper).";
     land_min_descent_s: "sm.landMinTime" ["s"] (0.0, 5.0) = 0.3, "Landing detection is armed this long after the landing starts.";
     collision_force_n: "sm.collForce" ["N"] (0.0, 1.0) = 0.015, "Collision threshold on ‖f_c,H‖ (paper: 0.015 N).";
     collision_lpf_gain: "sm.collKL" ["1/s"] (0.1, 100.0) = 20.0, "Collision low-pass gain K_C,L (unstated in the paper).";
@@ -139,23 +142,52 @@ param_table! {
 }
 
 impl Params {
-    /// The paper's law exactly as published (same as `default()`).
-    pub fn paper() -> Self {
+    /// The paper's law and gains exactly as printed (same as `default()`), with the literal
+    /// reading of the attitude pre-filter. In this project's simulator it does not hover: the
+    /// pre-filter's slow pole (≈ −1 rad/s) and the lightly damped attitude loop (`K_d = 5`
+    /// against `K_p = 64`, ζ ≈ 0.31) together with the Λ = 30 measurement filter's lag leave the
+    /// position loop without phase margin (see ARCHITECTURE.md, "The paper's gains").
+    pub fn published() -> Self {
         Self::default()
     }
 
-    /// This project's controller: the paper's law plus its proposed fixes and tuning.
-    ///
-    /// Differences from [`Params::paper`], each measured in the scenarios:
+    /// The paper's law as it flies in simulation: [`Params::published`] with the two changes
+    /// needed to hover, and nothing else: the critically damped pre-filter reading (one of the
+    /// two readings of eq. 8 the paper's text allows) and the roll/pitch attitude D gain raised
+    /// from 5 to 10 (ζ ≈ 0.6). No integral term, no lag compensation: the x/y offset from a
+    /// tilted mocap frame shows exactly as the paper describes.
+    pub fn paper() -> Self {
+        Self {
+            att_prefilter_mode: 1.0,
+            att_kd_xy: 10.0,
+            ..Self::default()
+        }
+    }
+
+    /// This project's controller: the paper's law plus its proposed fix and tuning, each
+    /// measured in the scenarios (BENCHMARKS.md):
     /// - a position integral term (the paper's proposed fix for its x/y offset from the mocap
     ///   frame's tilt against gravity, which the force observer cannot see);
-    /// - the critically damped reading of the attitude pre-filter;
-    /// - attitude gains with more damping (the paper's `K_d = 5` against `K_p = 64` gives ζ ≈ 0.3).
+    /// - the critically damped pre-filter with its angular-acceleration feed-forward;
+    /// - a faster, well damped attitude loop (`K_p = 250`, `K_d = 22`, ζ ≈ 0.7);
+    /// - compensation of the measurement filter's lag and of the pose latency (the paper's
+    ///   manual-flight error was mostly this phase lag);
+    /// - stiffer position gains (`K_p = 5`, `K_d = 5`);
+    /// - a faster force observer in z while landing (10 instead of 3 rad/s), so the landing is
+    ///   detected within a few ticks of the first contact instead of ~0.3 s after it.
     pub fn full() -> Self {
         Self {
-            pos_ki_xy: 1.5,
-            pos_ki_z: 1.5,
             att_prefilter_mode: 1.0,
+            att_ff_accel: 1.0,
+            att_kp_xy: 250.0,
+            att_kd_xy: 22.0,
+            pos_kp_xy: 5.0,
+            pos_kd_xy: 5.0,
+            pos_ki_xy: 3.0,
+            pos_ki_z: 1.5,
+            pos_meas_lead: 1.0,
+            pos_pose_latency_s: 0.008,
+            land_fdo_z: 10.0,
             ..Self::default()
         }
     }

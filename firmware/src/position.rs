@@ -27,6 +27,10 @@ pub struct PositionGains {
     pub f_limit_z_n: f32,
     /// Largest `|f̂_e|` component used for compensation [N].
     pub fe_limit_n: f32,
+    /// Weight of the measurement filter's lag compensation (0 = paper, 1 = full).
+    pub meas_lead: f32,
+    /// Pose latency compensated by extrapolating with the filtered velocity [s].
+    pub pose_latency_s: f32,
 }
 
 /// The position controller's state.
@@ -93,6 +97,20 @@ impl PositionController {
         self.f_hat += (f_e - self.f_hat).mul_elem(k);
     }
 
+    /// The position and velocity the force law uses: the measurement filter's output, plus
+    /// (when `meas_lead` > 0) its lag compensated. The filter `(s + Λ)³` lags a moving input;
+    /// inverting it to first order, `p ≈ p̂ + 3ṗ̂/Λ + 3p̈̂/Λ²` and `ṗ ≈ ṗ̂ + 3p̈̂/Λ`, which the
+    /// filter's own states give without differencing. The pose latency is extrapolated with the
+    /// velocity the same way.
+    pub fn estimate(&self, gains: &PositionGains) -> (Vec3, Vec3) {
+        let me = &self.measurement;
+        let k = gains.meas_lead * 3.0 / me.lambda_rad_s();
+        let l = gains.pose_latency_s;
+        let p = me.value + me.rate * (k + l) + me.accel * (k * k / 3.0);
+        let v = me.rate + me.accel * (k + l);
+        (p, v)
+    }
+
     /// One 100 Hz update of the force law. `setpoint_input_m` feeds the setpoint filter,
     /// `measured_m` (latest pose, held between arrivals) the measurement filter;
     /// `integrate` enables the integral term. Returns the commanded force [N] (mocap frame).
@@ -111,9 +129,9 @@ impl PositionController {
             self.measurement.update(measured_m);
         }
         let sp = &self.setpoint;
-        let me = &self.measurement;
-        let e_p = me.value - sp.value;
-        let e_v = me.rate - sp.rate;
+        let (p_hat, v_hat) = self.estimate(gains);
+        let e_p = p_hat - sp.value;
+        let e_v = v_hat - sp.rate;
         if integrate {
             self.integral = (self.integral + e_p * dt_s).clamp_abs(Vec3::splat(gains.i_limit_m_s));
         }
@@ -183,6 +201,8 @@ mod tests {
             f_limit_xy_n: 0.4,
             f_limit_z_n: 0.6,
             fe_limit_n: 0.3,
+            meas_lead: 0.0,
+            pose_latency_s: 0.0,
         };
         let mut c = PositionController::new(5.0, 30.0, 0.01);
         c.reset(Vec3::ZERO);
@@ -209,6 +229,8 @@ mod tests {
             f_limit_xy_n: 0.4,
             f_limit_z_n: 0.6,
             fe_limit_n: 0.3,
+            meas_lead: 0.0,
+            pose_latency_s: 0.0,
         };
         let mut c = PositionController::new(5.0, 30.0, 0.01);
         // Hovering a 0.037 kg drone: thrust = 0.037 g, specific force = g.

@@ -1,8 +1,37 @@
 //! The paper's flights as scripted, scored scenarios.
 
 mod report;
+mod runner;
+mod stick;
 
 pub use report::{ScenarioEvent, ScenarioReport, TraceSample};
+pub use runner::run;
+pub use stick::{StickIntegrator, Sticks};
+
+impl Controller {
+    /// The CLI name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Paper => "paper",
+            Self::Full => "full",
+        }
+    }
+
+    /// Parses a CLI name.
+    pub fn parse(name: &str) -> Option<Self> {
+        [Self::Paper, Self::Full]
+            .into_iter()
+            .find(|c| c.name() == name)
+    }
+
+    /// The firmware parameters of this preset.
+    pub fn params(self) -> swarmdeck_firmware::Params {
+        match self {
+            Self::Paper => swarmdeck_firmware::Params::paper(),
+            Self::Full => swarmdeck_firmware::Params::full(),
+        }
+    }
+}
 
 /// Which controller preset flies the scenario.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -66,6 +95,10 @@ pub struct ScenarioConfig {
     pub mocap_tilt_deg: f32,
     /// Controller preset.
     pub controller: Controller,
+    /// Physics rate [Hz] (a multiple of 500).
+    pub physics_hz: u32,
+    /// Firmware parameters instead of the controller preset's (ablations, tuning).
+    pub params: Option<swarmdeck_firmware::Params>,
 }
 
 impl Default for ScenarioConfig {
@@ -75,22 +108,8 @@ impl Default for ScenarioConfig {
             drones: 1,
             mocap_tilt_deg: 0.0,
             controller: Controller::Full,
+            physics_hz: 1000,
+            params: None,
         }
-    }
-}
-
-/// Runs one scenario to the end and scores it.
-pub fn run(name: ScenarioName, config: &ScenarioConfig) -> ScenarioReport {
-    // Being written: the scripts land with the firmware's closed loop.
-    ScenarioReport {
-        scenario: name.name().into(),
-        seed: config.seed,
-        controller: match config.controller {
-            Controller::Paper => "paper".into(),
-            Controller::Full => "full".into(),
-        },
-        drones: config.drones,
-        mocap_tilt_deg: config.mocap_tilt_deg,
-        ..ScenarioReport::default()
     }
 }
