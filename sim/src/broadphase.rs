@@ -1,7 +1,7 @@
 //! Drone–drone broad phase: sort-and-sweep along a fixed oblique axis, then union-find islands.
 //!
-//! Refreshed every firmware tick. Each drone's sphere is grown by what it can travel before the
-//! next refresh (speed · tick + a slack), so every pair that can touch during the tick is found.
+//! Refreshed every few firmware ticks. Each drone's sphere is grown by what it can travel before
+//! the next refresh (speed · interval + a slack), so every pair that can touch meanwhile is found.
 //! The sweep axis is a fixed generic direction, not x: swarms stand on axis-aligned grids, whose
 //! columns would all share one x and defeat a sweep along x.
 
@@ -41,6 +41,31 @@ pub(crate) struct BroadPhase {
     island_id: Vec<u32>,
 }
 
+fn key_less_cmp(key: &[f32], a: u32, b: u32) -> core::cmp::Ordering {
+    key[a as usize].total_cmp(&key[b as usize]).then(a.cmp(&b))
+}
+
+/// Sorts `order` by `(key, index)`; gives up (returning `false`, `order` still a permutation)
+/// after about 8 moves per element.
+fn insertion_sort(order: &mut [u32], key: &[f32]) -> bool {
+    let limit = 8 * order.len() + 64;
+    let mut moves = 0;
+    for i in 1..order.len() {
+        let x = order[i];
+        let mut j = i;
+        while j > 0 && key_less_cmp(key, x, order[j - 1]).is_lt() {
+            order[j] = order[j - 1];
+            j -= 1;
+            moves += 1;
+        }
+        order[j] = x;
+        if moves > limit {
+            return false;
+        }
+    }
+    true
+}
+
 fn find(parent: &mut [u32], mut i: u32) -> u32 {
     while parent[i as usize] != i {
         let p = parent[i as usize];
@@ -77,9 +102,13 @@ impl BroadPhase {
             self.order.extend(0..n as u32);
         }
         let key = &self.key;
-        // Nearly sorted from the previous tick: pdqsort finishes such input in about linear time.
-        self.order
-            .sort_unstable_by(|&a, &b| key[a as usize].total_cmp(&key[b as usize]).then(a.cmp(&b)));
+        // Nearly sorted from the previous refresh: insertion sort is about linear; if it has to
+        // move too much (first call, big reshuffle) fall back to pdqsort. Ties break by index, so
+        // the order is unique whichever sort produced it.
+        if !insertion_sort(&mut self.order, key) {
+            self.order
+                .sort_unstable_by(|&a, &b| key_less_cmp(key, a, b));
+        }
         self.pairs.clear();
         for (ai, &i) in self.order.iter().enumerate() {
             let (ci, ri) = (self.center[i as usize], self.radius[i as usize]);

@@ -222,6 +222,38 @@ fn normal1(rng: &mut Xoshiro256PlusPlus, sigma: f32) -> f32 {
     }
 }
 
+/// `q ⊗ exp([0, ω·dt/2])`: the exact rotation of `Quat::integrate_body_rate`, computed more
+/// cheaply on the hot path (constant reciprocals instead of divisions, and a Newton step for the
+/// renormalisation instead of a square root and a division: exact to f32 rounding because the
+/// product of two unit quaternions is unit to rounding). Large steps use the firmware's routine.
+#[inline]
+pub(crate) fn integrate_attitude(q: Quat, omega_rad_s: Vec3, dt_s: f32) -> Quat {
+    let half = omega_rad_s * (0.5 * dt_s);
+    let a2 = half.norm_squared();
+    if a2 >= 1e-2 || a2.is_nan() {
+        return q.integrate_body_rate(omega_rad_s, dt_s);
+    }
+    let c = 1.0 - a2 * (0.5 - a2 * (1.0 / 24.0));
+    let s = 1.0 - a2 * (1.0 / 6.0 - a2 * (1.0 / 120.0));
+    let p = q * Quat::new(c, half.x * s, half.y * s, half.z * s);
+    let n2 = p.norm_squared();
+    if (n2 - 1.0).abs() < 1e-3 {
+        p * (1.5 - 0.5 * n2)
+    } else {
+        p.normalize_or_identity()
+    }
+}
+
+/// `v` scaled down to norm `limit` if longer (the square root only when it is).
+#[inline]
+fn guard_norm(v: Vec3, limit: f32) -> Vec3 {
+    if v.norm_squared() > limit * limit {
+        v.clamp_norm(limit)
+    } else {
+        v
+    }
+}
+
 #[inline]
 fn clamp3(v: Vec3, limit: f32) -> Vec3 {
     v.finite_or_zero().clamp_abs(Vec3::splat(limit))
@@ -400,7 +432,17 @@ impl Drone {
         }
         self.pwm = self.motor_override.unwrap_or(out.pwm);
         self.last_input = input;
+        // The battery is updated at the tick rate (its voltage moves by mV over a tick), for the
+        // whole coming tick, from the motor thrusts now: momentum-theory power `c·T^1.5` per motor.
+        let t_pow: f32 = self.thrust_n.iter().map(|&t| t * t.sqrt()).sum();
         self.battery.refresh_ocv();
+        self.battery.draw(
+            env.power_coeff * t_pow,
+            env.electronics_a,
+            env.r_int_ohm,
+            env.inv_capacity_as,
+            env.tick_s,
+        );
         if !env.boxes.is_empty() {
             let reach = FOOT_REACH_M + self.vel.norm() * env.tick_s + 0.01;
             let p = self.pos;
@@ -426,29 +468,19 @@ impl Drone {
         let v_scale = self.battery.loaded_v * (1.0 / PWM_REF_V);
         let mut thrust = [0.0f32; 4];
         let mut speed_sum = 0.0f32;
-        let mut t_pow = 0.0f32;
         #[allow(
             clippy::needless_range_loop,
-            reason = "five per-motor arrays, indexed by motor"
+            reason = "four per-motor arrays, indexed by motor"
         )]
         for i in 0..4 {
             let target = f32::from(self.pwm[i]) * v_scale;
             let s = lag_step(self.motor_state[i], target, env.motor_keep);
             self.motor_state[i] = s;
-            let t = self.thrust_gain[i] * thrust_from_pwm_n(s);
-            thrust[i] = t;
+            thrust[i] = self.thrust_gain[i] * thrust_from_pwm_n(s);
             speed_sum += rotor_speed_rad_s(s);
-            t_pow += t * t.sqrt();
         }
         self.thrust_n = thrust;
         let thrust_total = thrust[0] + thrust[1] + thrust[2] + thrust[3];
-        self.battery.draw(
-            env.power_coeff * t_pow,
-            env.electronics_a,
-            env.r_int_ohm,
-            env.inv_capacity_as,
-            dt,
-        );
         let [tx, ty, tz] = body_torque_nm(&thrust);
         let mut torque_b = Vec3::new(tx, ty, tz);
 
@@ -486,17 +518,16 @@ impl Drone {
         // Rotation: J ω̇ = (J ω) × ω + τ, semi-implicit; exact quaternion step with the new ω.
         let jw = self.omega.mul_elem(INERTIA_KG_M2);
         let omega_dot = (jw.cross(self.omega) + torque_b).mul_elem(env.inv_inertia);
-        let omega = (self.omega + omega_dot * dt)
-            .finite_or_zero()
-            .clamp_norm(BODY_RATE_GUARD_RAD_S);
+        let omega = guard_norm(
+            (self.omega + omega_dot * dt).finite_or_zero(),
+            BODY_RATE_GUARD_RAD_S,
+        );
         self.omega = omega;
-        self.world_from_body = q.integrate_body_rate(omega, dt);
+        self.world_from_body = integrate_attitude(q, omega, dt);
 
         // Translation: m p̈ = −m g e3 + R (T e3) + f, semi-implicit Euler.
         let acc = (q.z_axis() * thrust_total + f_other) * self.inv_mass - Vec3::Z * GRAVITY_M_S2;
-        let vel = (self.vel + acc * dt)
-            .finite_or_zero()
-            .clamp_norm(SPEED_GUARD_M_S);
+        let vel = guard_norm((self.vel + acc * dt).finite_or_zero(), SPEED_GUARD_M_S);
         self.vel = vel;
         self.pos = (self.pos + vel * dt).finite_or_zero();
         self.thrust_total_n = thrust_total;
@@ -611,4 +642,42 @@ pub(crate) fn pair_force(a: &Drone, b: &Drone) -> Option<Vec3> {
     let f =
         (DRONE_CONTACT_STIFFNESS_N_M * (reach - dist) - DRONE_CONTACT_DAMPING_N_S_M * vn).max(0.0);
     Some(n * f)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn unit_quaternion() -> impl Strategy<Value = Quat> {
+        (-1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0)
+            .prop_filter_map("non-degenerate", |(w, x, y, z)| {
+                Quat::new(w, x, y, z).try_normalize()
+            })
+    }
+
+    proptest! {
+        #[test]
+        fn fast_integration_matches_the_firmware_routine(
+            q in unit_quaternion(),
+            w in (-40.0f32..40.0, -40.0f32..40.0, -40.0f32..40.0),
+            dt in prop_oneof![Just(0.001f32), Just(0.00025f32), Just(0.01f32)],
+        ) {
+            let omega = Vec3::new(w.0, w.1, w.2);
+            let a = integrate_attitude(q, omega, dt);
+            let b = q.integrate_body_rate(omega, dt);
+            prop_assert!((a.w - b.w).abs() < 1e-6 && (a.x - b.x).abs() < 1e-6);
+            prop_assert!((a.y - b.y).abs() < 1e-6 && (a.z - b.z).abs() < 1e-6);
+            prop_assert!((a.norm_squared() - 1.0).abs() < 1e-6);
+        }
+
+        #[test]
+        fn repeated_fast_integration_stays_unit(q in unit_quaternion()) {
+            let mut q = q;
+            for _ in 0..5000 {
+                q = integrate_attitude(q, Vec3::new(3.0, -2.0, 1.0), 0.001);
+            }
+            prop_assert!((q.norm_squared() - 1.0).abs() < 1e-5);
+        }
+    }
 }

@@ -13,6 +13,12 @@ use rayon::prelude::*;
 use swarmdeck_firmware::math::{Quat, Vec3};
 use swarmdeck_firmware::{Command, CommandError, Event, Firmware, TickInput};
 
+/// The drone–drone broad phase (and so the islands) is refreshed every this many firmware ticks
+/// (every 10 ms at 500 Hz). Threads still meet once per tick.
+const BROADPHASE_TICKS: u64 = 5;
+/// Slack added to each drone's grown sphere at a broad-phase refresh [m].
+const BROADPHASE_SLACK_M: f32 = 0.02;
+
 /// A scheduled push on one drone: force `force_n` at the centre of mass with a half-sine profile
 /// `force_n · sin(π (t − start_s) / duration_s)` for `t ∈ [start_s, start_s + duration_s)`.
 /// Its impulse is `force_n · duration_s · 2/π`.
@@ -302,7 +308,7 @@ impl World {
         let div = u64::from(self.fw_div);
         while left > 0 {
             let phase = self.step % div;
-            if phase == 0 {
+            if phase == 0 && (self.step / div).is_multiple_of(BROADPHASE_TICKS) {
                 self.update_islands();
             }
             let len = left.min(div - phase);
@@ -323,14 +329,15 @@ impl World {
 
     fn update_islands(&mut self) {
         // Everything a drone can travel before the next refresh, plus slack for what it can gain
-        // in speed meanwhile (5 m/s per tick: far more than thrust or a push gives).
-        let tick_s = 1.0 / FIRMWARE_HZ as f32;
-        let slack = 0.01;
-        self.broad.set_spheres(
-            self.drones
-                .iter()
-                .map(|d| (d.pos, DRONE_RADIUS_M + d.vel.norm() * tick_s + slack)),
-        );
+        // in speed meanwhile (BROADPHASE_SLACK_M over the interval: 2 m/s gained in 10 ms, far
+        // more than thrust or a push gives).
+        let interval_s = BROADPHASE_TICKS as f32 / FIRMWARE_HZ as f32;
+        self.broad.set_spheres(self.drones.iter().map(|d| {
+            (
+                d.pos,
+                DRONE_RADIUS_M + d.vel.norm() * interval_s + BROADPHASE_SLACK_M,
+            )
+        }));
         let old_count = self.islands.count();
         for i in 0..old_count {
             let range = self.islands.starts[i] as usize..self.islands.starts[i + 1] as usize;

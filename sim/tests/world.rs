@@ -338,9 +338,9 @@ fn mocap_arrives_at_250_hz_with_the_configured_latency() {
     for s in 0..1000u64 {
         truth.push(gt(&w, 0).position_m);
         w.step();
-        if s % 2 == 0 {
+        if s.is_multiple_of(2) {
             let pose = w.last_tick_input(0).expect("ticked").pose;
-            if s >= 8 && s % 4 == 0 {
+            if s >= 8 && s.is_multiple_of(4) {
                 let pose = pose.unwrap_or_else(|| panic!("pose missing at step {s}"));
                 assert_eq!(pose.position_m, truth[(s - 8) as usize], "step {s}");
                 count += 1;
@@ -566,7 +566,11 @@ fn garbage_motor_commands_never_produce_nan() {
                 x ^= x << 13;
                 x ^= x >> 17;
                 x ^= x << 5;
-                *p = if x % 3 == 0 { 65535 } else { (x >> 16) as u16 };
+                *p = if x.is_multiple_of(3) {
+                    65535
+                } else {
+                    (x >> 16) as u16
+                };
             }
             w.set_motor_override(i, Some(pwm)).expect("drone");
         }
