@@ -10,10 +10,10 @@ use crate::battery::Battery;
 use crate::config::{DroneSpawn, MOCAP_QUEUE_CAPACITY, WorldConfig};
 use crate::constants::*;
 use crate::motor::{body_torque_nm, lag_step, rotor_speed_rad_s, thrust_from_pwm_n};
+use crate::noise::Ziggurat;
 use crate::{BoxObstacle, MassModel};
 use rand::Rng;
 use rand_core::SeedableRng;
-use rand_distr::StandardNormal;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use swarmdeck_firmware::math::{Quat, Vec3};
 use swarmdeck_firmware::{Event, Firmware, ImuSample, MocapPose, PowerSample, TickInput};
@@ -42,6 +42,7 @@ pub(crate) struct Env {
     pub aero_drag: bool,
     pub wind_force_n: Vec3,
     pub boxes: Vec<BoxObstacle>,
+    pub zig: Ziggurat,
 }
 
 impl Env {
@@ -56,7 +57,7 @@ impl Env {
         Self {
             dt_s: dt,
             tick_s: 1.0 / crate::config::FIRMWARE_HZ as f32,
-            motor_keep: (-dt / c.motor.time_constant_s).exp(),
+            motor_keep: libm::expf(-dt / c.motor.time_constant_s),
             power_coeff: crate::motor::power_coefficient(
                 0.033,
                 c.battery.hover_current_a,
@@ -83,6 +84,7 @@ impl Env {
             aero_drag: c.aero_drag,
             wind_force_n: c.wind_force_n,
             boxes: c.boxes.clone(),
+            zig: Ziggurat::new(),
         }
     }
 }
@@ -200,25 +202,27 @@ fn uniform_sym(rng: &mut Xoshiro256PlusPlus, half_width: f32) -> f32 {
     }
 }
 
+/// Two noise vectors, σ `s1` and `s2` (no draw when both are 0).
 #[inline]
-fn normal3(rng: &mut Xoshiro256PlusPlus, sigma: f32) -> Vec3 {
-    if sigma > 0.0 {
-        let x: f32 = rng.sample(StandardNormal);
-        let y: f32 = rng.sample(StandardNormal);
-        let z: f32 = rng.sample(StandardNormal);
-        Vec3::new(x, y, z) * sigma
+fn normals6(rng: &mut Xoshiro256PlusPlus, zig: &Ziggurat, s1: f32, s2: f32) -> (Vec3, Vec3) {
+    if s1 > 0.0 || s2 > 0.0 {
+        let (a, b) = zig.pair(rng);
+        let (c, d) = zig.pair(rng);
+        let (e, f) = zig.pair(rng);
+        (Vec3::new(a, b, c) * s1, Vec3::new(d, e, f) * s2)
     } else {
-        Vec3::ZERO
+        (Vec3::ZERO, Vec3::ZERO)
     }
 }
 
+/// Two noise scalars, σ `s1` and `s2` (no draw when both are 0).
 #[inline]
-fn normal1(rng: &mut Xoshiro256PlusPlus, sigma: f32) -> f32 {
-    if sigma > 0.0 {
-        let x: f32 = rng.sample(StandardNormal);
-        x * sigma
+fn normals2(rng: &mut Xoshiro256PlusPlus, zig: &Ziggurat, s1: f32, s2: f32) -> (f32, f32) {
+    if s1 > 0.0 || s2 > 0.0 {
+        let (a, b) = zig.pair(rng);
+        (a * s1, b * s2)
     } else {
-        0.0
+        (0.0, 0.0)
     }
 }
 
@@ -375,11 +379,14 @@ impl Drone {
         let world_from_marker = self.world_from_body * self.body_from_marker;
         let mut position_m = env.mocap_from_world.rotate(self.pos);
         let mut mocap_from_marker = env.mocap_from_world * world_from_marker;
-        if env.mocap_pos_noise > 0.0 {
-            position_m += normal3(&mut self.rng, env.mocap_pos_noise);
-        }
+        let (dp, dtheta) = normals6(
+            &mut self.rng,
+            &env.zig,
+            env.mocap_pos_noise,
+            env.mocap_rot_noise,
+        );
+        position_m += dp;
         if env.mocap_rot_noise > 0.0 {
-            let dtheta = normal3(&mut self.rng, env.mocap_rot_noise);
             mocap_from_marker = mocap_from_marker.integrate_body_rate(dtheta, 1.0);
         }
         let slot = MocapSlot {
@@ -413,17 +420,25 @@ impl Drone {
             self.mocap_len -= 1;
         }
         let q = self.world_from_body;
-        let gyro = self.omega + self.gyro_bias + normal3(&mut self.rng, env.gyro_noise);
+        let (gyro_noise, accel_noise) =
+            normals6(&mut self.rng, &env.zig, env.gyro_noise, env.accel_noise);
+        let gyro = self.omega + self.gyro_bias + gyro_noise;
         let specific_force =
             (Vec3::Z * self.thrust_total_n + q.inverse_rotate(self.f_other_w)) * self.inv_mass;
-        let accel = specific_force + self.accel_bias + normal3(&mut self.rng, env.accel_noise);
+        let accel = specific_force + self.accel_bias + accel_noise;
+        let (v_noise, i_noise) = normals2(
+            &mut self.rng,
+            &env.zig,
+            env.voltage_noise,
+            env.current_noise,
+        );
         let imu = ImuSample {
             gyro_rad_s: clamp3(gyro, GYRO_RANGE_RAD_S),
             accel_m_s2: clamp3(accel, ACCEL_RANGE_M_S2),
         };
         let power = PowerSample {
-            battery_v: self.battery.loaded_v + normal1(&mut self.rng, env.voltage_noise),
-            current_a: self.battery.current_a + normal1(&mut self.rng, env.current_noise),
+            battery_v: self.battery.loaded_v + v_noise,
+            current_a: self.battery.current_a + i_noise,
         };
         let input = TickInput { imu, power, pose };
         let out = self.fw.tick(&input);
@@ -486,21 +501,21 @@ impl Drone {
 
         // Non-gravity forces other than thrust [N], world frame.
         let mut f_other = env.wind_force_n + ext_w;
+        // Body z axis in the world (thrust direction).
+        let z_body = q.z_axis();
         if env.aero_drag && speed_sum > 0.0 {
-            // gym-pybullet-drones rotor drag, in body axes: F = −k ⊙ v_body · Σω.
-            let vb = q.inverse_rotate(self.vel);
-            let fb = Vec3::new(
-                DRAG_COEFF_XY * vb.x,
-                DRAG_COEFF_XY * vb.y,
-                DRAG_COEFF_Z * vb.z,
-            ) * (-speed_sum);
-            f_other += q.rotate(fb);
+            // gym-pybullet-drones rotor drag, in body axes: F_b = −Σω · diag(k_xy, k_xy, k_z) v_b.
+            // In the world frame that matrix is `k_xy·I + (k_z − k_xy)·z zᵀ` with z the body z
+            // axis: the same force without rotating v in and F out.
+            let v = self.vel;
+            let f = v * DRAG_COEFF_XY + z_body * ((DRAG_COEFF_Z - DRAG_COEFF_XY) * z_body.dot(v));
+            f_other += f * (-speed_sum);
         }
         if !self.pushes.is_empty() {
             for p in &self.pushes {
                 if step >= p.start_step && step < p.end_step {
                     let phase = (step - p.start_step) as f32 * p.rad_per_step;
-                    f_other += p.force_n * phase.sin();
+                    f_other += p.force_n * libm::sinf(phase);
                 }
             }
         }
@@ -526,7 +541,7 @@ impl Drone {
         self.world_from_body = integrate_attitude(q, omega, dt);
 
         // Translation: m p̈ = −m g e3 + R (T e3) + f, semi-implicit Euler.
-        let acc = (q.z_axis() * thrust_total + f_other) * self.inv_mass - Vec3::Z * GRAVITY_M_S2;
+        let acc = (z_body * thrust_total + f_other) * self.inv_mass - Vec3::Z * GRAVITY_M_S2;
         let vel = guard_norm((self.vel + acc * dt).finite_or_zero(), SPEED_GUARD_M_S);
         self.vel = vel;
         self.pos = (self.pos + vel * dt).finite_or_zero();

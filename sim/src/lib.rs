@@ -17,6 +17,7 @@ pub mod config;
 pub mod constants;
 mod drone;
 pub mod motor;
+mod noise;
 pub mod scenario;
 mod world;
 
