@@ -94,7 +94,8 @@ impl Env {
 pub(crate) struct StepPlan {
     pub s0: u64,
     pub len: u32,
-    pub tick_at_start: bool,
+    /// Bit `k` set: a firmware tick falls on step `s0 + k`.
+    pub tick_mask: u64,
     /// Bit `k` set: a mocap frame is sampled at step `s0 + k`.
     pub mocap_mask: u64,
 }
@@ -357,7 +358,7 @@ impl Drone {
         if (plan.mocap_mask >> k) & 1 == 1 {
             self.mocap_sample(env, step);
         }
-        if k == 0 && plan.tick_at_start {
+        if (plan.tick_mask >> k) & 1 == 1 {
             self.firmware_tick(env, step);
         }
         self.physics_step(env, step, ext_w);

@@ -2,8 +2,9 @@
 //!
 //! Time is the integer step counter; nothing reads the clock. Drones step independently, each
 //! with its own RNG stream, except groups ("islands") that the broad phase finds could touch
-//! within the next firmware tick: those step together, on one thread, with per-step pair forces.
-//! So threads meet once per firmware tick, and the result does not depend on the thread count.
+//! before the next broad-phase refresh (every 5 firmware ticks): those step together, on one
+//! thread, with per-step pair forces. So threads meet once per refresh (100 Hz), and the result
+//! does not depend on the thread count.
 
 use crate::broadphase::{BroadPhase, Islands};
 use crate::config::{ConfigError, DroneSpawn, FIRMWARE_HZ, WorldConfig, check};
@@ -14,7 +15,7 @@ use swarmdeck_firmware::math::{Quat, Vec3};
 use swarmdeck_firmware::{Command, CommandError, Event, Firmware, TickInput};
 
 /// The drone–drone broad phase (and so the islands) is refreshed every this many firmware ticks
-/// (every 10 ms at 500 Hz). Threads still meet once per tick.
+/// (every 10 ms at 500 Hz); threads meet only then.
 const BROADPHASE_TICKS: u64 = 5;
 /// Slack added to each drone's grown sphere at a broad-phase refresh [m].
 const BROADPHASE_SLACK_M: f32 = 0.02;
@@ -305,14 +306,16 @@ impl World {
     /// `n` physics steps.
     pub fn run_steps(&mut self, n: u64) {
         let mut left = n;
-        let div = u64::from(self.fw_div);
+        // Between two broad-phase refreshes nothing couples drones outside their islands, so
+        // one parallel pass covers the whole window (up to 64 steps: the step-plan masks).
+        let window = u64::from(self.fw_div) * BROADPHASE_TICKS;
         while left > 0 {
-            let phase = self.step % div;
-            if phase == 0 && (self.step / div).is_multiple_of(BROADPHASE_TICKS) {
+            let phase = self.step % window;
+            if phase == 0 {
                 self.update_islands();
             }
-            let len = left.min(div - phase);
-            self.run_segment(len as u32, phase == 0);
+            let len = left.min(window - phase).min(64);
+            self.run_segment(len as u32);
             self.step += len;
             left -= len;
         }
@@ -354,19 +357,19 @@ impl World {
         }
     }
 
-    fn run_segment(&mut self, len: u32, tick_at_start: bool) {
+    fn run_segment(&mut self, len: u32) {
         let s0 = self.step;
-        let md = u64::from(self.mocap_div);
-        let mut mocap_mask = 0u64;
+        let (md, td) = (u64::from(self.mocap_div), u64::from(self.fw_div));
+        let (mut mocap_mask, mut tick_mask) = (0u64, 0u64);
         for k in 0..len {
-            if (s0 + u64::from(k)).is_multiple_of(md) {
-                mocap_mask |= 1 << k;
-            }
+            let s = s0 + u64::from(k);
+            mocap_mask |= u64::from(s.is_multiple_of(md)) << k;
+            tick_mask |= u64::from(s.is_multiple_of(td)) << k;
         }
         let plan = StepPlan {
             s0,
             len,
-            tick_at_start,
+            tick_mask,
             mocap_mask,
         };
         let env = &self.env;
