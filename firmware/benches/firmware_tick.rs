@@ -23,6 +23,7 @@ fn attitude_tick(c: &mut Criterion) {
         kp_acc: p.ahrs_kp_acc,
         kp_mocap: p.ahrs_kp_mocap,
         ki: p.ahrs_ki,
+        mocap_delay_updates: 4,
     };
     let gains = AttitudeGains {
         inertia: Vec3::new(p.inertia_xx, p.inertia_yy, p.inertia_zz),
@@ -35,10 +36,7 @@ fn attitude_tick(c: &mut Criterion) {
         ff_accel: p.att_ff_accel,
     };
     let alloc = Allocator::new(p.arm_m, p.torque_per_thrust_m, p.motor_thrust_max_n);
-    let mut ahrs = Ahrs {
-        initialised: true,
-        ..Ahrs::default()
-    };
+    let mut ahrs = Ahrs::new_at(Quat::IDENTITY);
     let mut att = AttitudeController::default();
     let q_di = Quat::from_euler_zyx(0.1, -0.05, 0.3);
     let mocap = Quat::from_euler_zyx(0.09, -0.04, 0.31);
@@ -87,7 +85,7 @@ fn attitude_tick(c: &mut Criterion) {
         f_limit_z_n: p.pos_f_limit_z_n,
         fe_limit_n: p.pos_fe_limit_n,
         meas_lead: p.pos_meas_lead,
-        pose_latency_s: p.pos_pose_latency_s,
+        pose_latency_s: p.mocap_latency_s,
     };
     let coll_gains = CollisionGains {
         lpf_gain: 20.0,

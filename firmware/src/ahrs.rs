@@ -10,11 +10,17 @@
 use crate::GRAVITY_M_S2;
 use crate::math::{Quat, Vec3};
 
+/// Past estimates kept for latency compensation (at 500 Hz: 30 ms).
+pub const HISTORY_LEN: usize = 16;
+
 /// Mahony filter state.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Ahrs {
     /// Attitude estimate: body → mocap (inertial) frame.
     pub world_from_body: Quat,
+    /// Ring of the latest estimates, newest at `history_head`.
+    history: [Quat; HISTORY_LEN],
+    history_head: usize,
     /// Integral correction (minus the gyro bias estimate) [rad/s].
     pub bias_correction_rad_s: Vec3,
     /// `true` once a mocap orientation or an accelerometer sample has set the attitude.
@@ -25,6 +31,8 @@ impl Default for Ahrs {
     fn default() -> Self {
         Self {
             world_from_body: Quat::IDENTITY,
+            history: [Quat::IDENTITY; HISTORY_LEN],
+            history_head: 0,
             bias_correction_rad_s: Vec3::ZERO,
             initialised: false,
         }
@@ -40,12 +48,28 @@ pub struct AhrsGains {
     pub kp_mocap: f32,
     /// Integral gain on the gain-weighted error [1/s] (so the bias is learnt whatever the mix).
     pub ki: f32,
+    /// Age of a mocap orientation when it arrives, in updates (0: compare with the current
+    /// estimate, as the paper). With `n > 0` the measurement is compared with the estimate of
+    /// `n` updates ago, so that a delayed pose does not drag the estimate back during fast
+    /// rotations; the correction is then applied to the current estimate.
+    pub mocap_delay_updates: usize,
 }
 
 /// Largest integral correction (gyro bias) the filter may learn [rad/s].
 const BIAS_LIMIT_RAD_S: f32 = 0.2;
 
 impl Ahrs {
+    /// A filter already initialised at `world_from_body`.
+    pub fn new_at(world_from_body: Quat) -> Self {
+        let q = world_from_body.normalize_or_identity();
+        Self {
+            world_from_body: q,
+            history: [q; HISTORY_LEN],
+            initialised: true,
+            ..Self::default()
+        }
+    }
+
     /// One update with the filtered gyro `gyro_rad_s` [rad/s], the specific force `accel_m_s2`
     /// [m/s²] and, when one arrived, the measured `world_from_body` from mocap; `dt_s` [s].
     pub fn update(
@@ -66,6 +90,7 @@ impl Ahrs {
         if !self.initialised {
             if let Some(q) = mocap {
                 self.world_from_body = q;
+                self.history = [q; HISTORY_LEN];
                 self.initialised = true;
             } else if let Some(up) = accel_m_s2.try_normalize() {
                 // Level from the accelerometer, yaw zero: turn body `up` onto world z.
@@ -86,8 +111,17 @@ impl Ahrs {
             error += e * gains.kp_acc;
         }
         if let Some(q_meas) = mocap {
-            // Body-frame rotation from the estimate to the measurement, as a rotation vector.
-            let d = (self.world_from_body.conjugate() * q_meas).canonical();
+            // Body-frame rotation from the estimate (as it was when the pose was taken) to the
+            // measurement, as a rotation vector.
+            let delay = gains.mocap_delay_updates.min(HISTORY_LEN - 1);
+            let then = if delay == 0 {
+                self.world_from_body
+            } else {
+                // `history[head]` is the estimate of the previous update, `delay − 1` updates
+                // younger than the pose's sample time.
+                self.history[(self.history_head + HISTORY_LEN + 1 - delay) % HISTORY_LEN]
+            };
+            let d = (then.conjugate() * q_meas).canonical();
             let e = d.vector() * 2.0;
             error += e * gains.kp_mocap;
         }
@@ -96,6 +130,8 @@ impl Ahrs {
         let omega = gyro + self.bias_correction_rad_s + error;
         let q = self.world_from_body.integrate_body_rate(omega, dt_s);
         self.world_from_body = if q.is_finite() { q } else { Quat::IDENTITY };
+        self.history_head = (self.history_head + 1) % HISTORY_LEN;
+        self.history[self.history_head] = self.world_from_body;
     }
 }
 
@@ -107,6 +143,7 @@ mod tests {
         kp_acc: 0.2,
         kp_mocap: 8.0,
         ki: 1.0,
+        mocap_delay_updates: 0,
     };
 
     #[test]
@@ -142,6 +179,34 @@ mod tests {
             "{:?}",
             a.bias_correction_rad_s
         );
+    }
+
+    #[test]
+    fn delay_compensation_keeps_the_estimate_during_a_fast_turn() {
+        // Spin at 10 rad/s about x; poses arrive 4 updates (8 ms) late.
+        let rate = Vec3::new(10.0, 0.0, 0.0);
+        let run = |delay: usize| {
+            let gains = AhrsGains {
+                mocap_delay_updates: delay,
+                ..GAINS
+            };
+            let mut a = Ahrs::default();
+            let mut truth = Quat::IDENTITY;
+            let mut past = [Quat::IDENTITY; 5];
+            let mut worst = 0.0f32;
+            for k in 0..100 {
+                truth = truth.integrate_body_rate(rate, 0.002);
+                past.rotate_right(1);
+                past[0] = truth;
+                let pose = if k % 2 == 0 { Some(past[4]) } else { None };
+                a.update(rate, Vec3::ZERO, pose, &gains, 0.002);
+                worst = worst.max(a.world_from_body.angle_to(truth));
+            }
+            worst
+        };
+        let (plain, compensated) = (run(0), run(4));
+        assert!(compensated < 0.2 * plain, "{compensated} vs {plain}");
+        assert!(compensated < 2e-3);
     }
 
     #[test]

@@ -81,6 +81,8 @@ struct Derived {
     ahrs: AhrsGains,
     collision: CollisionGains,
     marker_from_body: Quat,
+    /// `1 − exp(−dt/τ_motor)`, or 1 without a motor model.
+    motor_lag_factor: f32,
 }
 
 impl Derived {
@@ -108,17 +110,23 @@ impl Derived {
                 f_limit_z_n: p.pos_f_limit_z_n,
                 fe_limit_n: p.pos_fe_limit_n,
                 meas_lead: p.pos_meas_lead,
-                pose_latency_s: p.pos_pose_latency_s,
+                pose_latency_s: p.mocap_latency_s,
             },
             ahrs: AhrsGains {
                 kp_acc: p.ahrs_kp_acc,
                 kp_mocap: p.ahrs_kp_mocap,
                 ki: p.ahrs_ki,
+                mocap_delay_updates: (p.mocap_latency_s * ATTITUDE_HZ as f32 + 0.5) as usize,
             },
             collision: CollisionGains {
                 lpf_gain: p.collision_lpf_gain,
                 hpf_time_s: p.collision_hpf_s,
                 textbook_hpf: p.collision_hpf_mode >= 0.5,
+            },
+            motor_lag_factor: if p.motor_tau_s > 0.0 {
+                1.0 - libm::expf(-DT_ATT_S / p.motor_tau_s)
+            } else {
+                1.0
             },
             marker_from_body: Quat::new(p.calib_qbm_w, p.calib_qbm_x, p.calib_qbm_y, p.calib_qbm_z)
                 .normalize_or_identity(),
@@ -158,6 +166,10 @@ pub struct Firmware {
     position: PositionController,
     collision: CollisionDetector,
     allocation: Allocation,
+    /// Modelled motor thrust (first-order lag of the command) [N].
+    motor_model_n: [f32; 4],
+    /// Collective thrust of the modelled motors [N].
+    modelled_thrust_n: f32,
     attitude_desired: Quat,
     thrust_n: f32,
     torque_nm: Vec3,
@@ -222,6 +234,8 @@ impl Firmware {
             attitude: AttitudeController::default(),
             collision: CollisionDetector::default(),
             allocation: Allocation::default(),
+            motor_model_n: [0.0; 4],
+            modelled_thrust_n: 0.0,
             attitude_desired: Quat::IDENTITY,
             thrust_n: 0.0,
             torque_nm: Vec3::ZERO,
@@ -347,7 +361,7 @@ impl Firmware {
     /// Entry action of every motors-on state entered from a motors-off one.
     fn start_motors(&mut self) {
         let p = self.pose_position_m;
-        self.position.reset(p);
+        self.position.reset(p, self.params.mass_kg);
         self.attitude.reset(
             self.ahrs.world_from_body,
             self.gyro_filtered,
@@ -540,7 +554,7 @@ impl Firmware {
         let q = self.ahrs.world_from_body;
         if accel_ok {
             self.sum_specific_force_world += q.rotate(accel);
-            self.sum_thrust_world_n += q.z_axis() * self.allocation.thrust_n;
+            self.sum_thrust_world_n += q.z_axis() * self.modelled_thrust_n;
             self.sum_count += 1;
         }
 
@@ -554,7 +568,7 @@ impl Firmware {
 
     fn update_power(&mut self, power: PowerSample) {
         if power.battery_v.is_finite() && (1.0..6.0).contains(&power.battery_v) {
-            self.battery_v += (power.battery_v - self.battery_v) * 0.02;
+            self.battery_v += (power.battery_v - self.battery_v) * 0.3;
         }
         if power.current_a.is_finite() && (-1.0..30.0).contains(&power.current_a) {
             self.current_a += (power.current_a - self.current_a) * 0.02;
@@ -619,7 +633,7 @@ impl Firmware {
             }
         } else if !manual && self.pose_age_ticks > pose_timeout && self.fire(Trigger::PoseLost) {
             self.emit(EventKind::PoseLost);
-            let hover = gains.mass_kg * GRAVITY_M_S2 - self.position.f_hat.z;
+            let hover = self.position.mass_kg * GRAVITY_M_S2 - self.position.f_hat.z;
             self.failsafe_thrust_n =
                 (hover * p.failsafe_thrust_ratio).clamp(0.0, p.pos_f_limit_z_n);
         }
@@ -790,6 +804,9 @@ impl Firmware {
         let raw = target + self.collision_offset_m;
         self.telemetry.setpoint_raw_m = raw;
         let integrate = self.state == FlightState::Flying;
+        if integrate && p.pos_mass_adapt > 0.0 {
+            self.position.adapt_mass(p.pos_mass_adapt, &gains, DT_POS_S);
+        }
         let measured = self.pose_position_m;
         let f = self
             .position
@@ -813,6 +830,8 @@ impl Firmware {
             self.motors = MotorOutput::default();
             self.allocation = Allocation::default();
             self.torque_nm = Vec3::ZERO;
+            self.motor_model_n = [0.0; 4];
+            self.modelled_thrust_n = 0.0;
             return;
         }
         let g = &self.derived.attitude;
@@ -824,8 +843,21 @@ impl Firmware {
             DT_ATT_S,
         );
         self.allocation = self.derived.allocator.allocate(self.thrust_n, tau);
+        // What the motors actually give lags what they are asked for; the observers compare
+        // the measured motion with this modelled output (with `model.motorTau` = 0, the paper,
+        // it is the command itself).
+        let a = self.derived.motor_lag_factor;
+        for (m, c) in self
+            .motor_model_n
+            .iter_mut()
+            .zip(self.allocation.motor_thrust_n)
+        {
+            *m += (c - *m) * a;
+        }
+        let (thrust, torque) = self.derived.allocator.forward(self.motor_model_n);
+        self.modelled_thrust_n = thrust;
         self.attitude
-            .observe(self.allocation.torque_nm, self.gyro_filtered, g, DT_ATT_S);
+            .observe(torque, self.gyro_filtered, g, DT_ATT_S);
         self.torque_nm = tau;
         self.motors = MotorOutput {
             pwm: pwm_commands(

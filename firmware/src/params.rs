@@ -81,6 +81,7 @@ param_table! {
     arm_m: "model.arm" ["m"] (0.01, 0.2) = 0.046, "Centre-to-motor distance L (firmware ARM_LENGTH).";
     torque_per_thrust_m: "model.k" ["m"] (0.001, 0.05) = 0.005964552, "Drag torque per thrust k = k_Q / k_F (Förster 2015).";
     motor_thrust_max_n: "model.thrustMax" ["N"] (0.05, 0.5) = 0.15, "Largest thrust one motor is allowed to give (paper: about 0.15 N).";
+    motor_tau_s: "model.motorTau" ["s"] (0.0, 0.5) = 0.0, "Motor time constant the observers model (0 = paper: they use the command).";
     pwm_ref_v: "model.pwmRefV" ["V"] (2.5, 4.5) = 3.7, "Battery voltage at which the PWM-to-thrust fit holds (compensation reference).";
     // --- AHRS ----------------------------------------------------------------------------
     ahrs_kp_acc: "ahrs.kpAcc" ["1/s"] (0.0, 20.0) = 0.2, "Mahony proportional gain on the accelerometer tilt error.";
@@ -116,7 +117,8 @@ param_table! {
     pos_f_limit_xy_n: "pos.fLimitXY" ["N"] (0.0, 1.0) = 0.4, "Limit on |f_x|, |f_y| (paper: 0.4 N).";
     pos_f_limit_z_n: "pos.fLimitZ" ["N"] (0.0, 1.0) = 0.6, "Upper limit on f_z (paper: 0.6 N).";
     pos_meas_lead: "pos.measLead" ["-"] (0.0, 1.0) = 0.0, "Compensation of the measurement filter's lag (0 = paper, 1 = full).";
-    pos_pose_latency_s: "pos.poseLatency" ["s"] (0.0, 0.1) = 0.0, "Pose latency extrapolated with the filtered velocity (0 = paper).";
+    mocap_latency_s: "mocap.latency" ["s"] (0.0, 0.03) = 0.0, "Pose latency the AHRS and the position loop compensate (0 = paper).";
+    pos_mass_adapt: "pos.massAdapt" ["1/s"] (0.0, 5.0) = 0.0, "Rate of the effective-mass estimate (0 = paper: the observer holds the mass error as a force).";
     pos_fe_limit_n: "pos.feLimit" ["N"] (0.0, 1.0) = 0.3, "Largest force estimate used for compensation (guards the loop).";
     // --- state machine -------------------------------------------------------------------------
     takeoff_speed_m_s: "sm.takeoffSpeed" ["m/s"] (0.05, 2.0) = 0.5, "Climb rate of the take-off setpoint ramp.";
@@ -173,7 +175,11 @@ impl Params {
     /// - compensation of the measurement filter's lag and of the pose latency (the paper's
     ///   manual-flight error was mostly this phase lag);
     /// - stiffer position gains (`K_p = 5`, `K_d = 5`);
-    /// - a faster force observer in z while landing (10 instead of 3 rad/s), so the landing is
+    /// - a first-order motor model (30 ms) in both observers, so that thrust changes during
+    ///   manoeuvres are not mistaken for external forces (and collisions);
+    /// - an effective-mass estimate, so that a mass or thrust-scale error is not held as a
+    ///   world-frame force that swings sideways (and reads as a collision) when the drone tilts;
+    /// - a faster force observer in z while landing (15 instead of 3 rad/s), so the landing is
     ///   detected within a few ticks of the first contact instead of ~0.3 s after it.
     pub fn full() -> Self {
         Self {
@@ -186,8 +192,10 @@ impl Params {
             pos_ki_xy: 3.0,
             pos_ki_z: 1.5,
             pos_meas_lead: 1.0,
-            pos_pose_latency_s: 0.008,
-            land_fdo_z: 10.0,
+            mocap_latency_s: 0.008,
+            land_fdo_z: 15.0,
+            motor_tau_s: 0.03,
+            pos_mass_adapt: 1.0,
             ..Self::default()
         }
     }

@@ -48,6 +48,9 @@ pub struct PositionController {
     pub integral: Vec3,
     /// Commanded force after compensation and limits [N].
     pub force: Vec3,
+    /// Effective mass used by the force law and the observer [kg]: the nominal mass, or its
+    /// online estimate (see [`PositionController::adapt_mass`]).
+    pub mass_kg: f32,
 }
 
 impl PositionController {
@@ -61,11 +64,14 @@ impl PositionController {
             f_e: Vec3::ZERO,
             integral: Vec3::ZERO,
             force: Vec3::ZERO,
+            mass_kg: 0.0,
         }
     }
 
-    /// Restarts everything at rest at `position_m` [m] (motor start).
-    pub fn reset(&mut self, position_m: Vec3) {
+    /// Restarts everything at rest at `position_m` [m] (motor start) with the nominal
+    /// `mass_kg` [kg].
+    pub fn reset(&mut self, position_m: Vec3, mass_kg: f32) {
+        self.mass_kg = mass_kg;
         self.setpoint.reset(position_m);
         self.measurement.reset(position_m);
         self.f_hat = Vec3::ZERO;
@@ -84,7 +90,7 @@ impl PositionController {
         gains: &PositionGains,
         dt_s: f32,
     ) {
-        let f_e = specific_force_world * gains.mass_kg - thrust_world_n;
+        let f_e = specific_force_world * self.mass() - thrust_world_n;
         if !f_e.is_finite() {
             return;
         }
@@ -109,6 +115,35 @@ impl PositionController {
         let p = me.value + me.rate * (k + l) + me.accel * (k * k / 3.0);
         let v = me.rate + me.accel * (k + l);
         (p, v)
+    }
+
+    fn mass(&self) -> f32 {
+        if self.mass_kg > 0.0 {
+            self.mass_kg
+        } else {
+            0.033
+        }
+    }
+
+    /// Beyond the paper: moves the vertical force estimate into an effective-mass estimate.
+    ///
+    /// A mass error (or a thrust-scale error: battery, propellers) is a force along the thrust,
+    /// not a fixed force in the world: the paper's observer holds it as `f̂_e` while hovering, and
+    /// when the drone tilts that force swings sideways through the observer and the collision
+    /// filter, which reads it as a hit. Each call transfers `δ = k f̂_e,z dt` of vertical force
+    /// from `f̂_e` into the mass (`m −= δ/g`, `f̂_e,z −= δ`), which leaves the commanded force
+    /// `m g − f̂_e,z` unchanged at that instant, so the transfer causes no transient. The mass
+    /// stays within `[m/2, 2m]` of the nominal `gains.mass_kg`. Called only in steady flight,
+    /// with `rate_per_s` [1/s].
+    pub fn adapt_mass(&mut self, rate_per_s: f32, gains: &PositionGains, dt_s: f32) {
+        let m = self.mass();
+        let target = (m - rate_per_s * dt_s * self.f_hat.z / GRAVITY_M_S2)
+            .clamp(0.5 * gains.mass_kg, 2.0 * gains.mass_kg);
+        let delta_n = (m - target) * GRAVITY_M_S2;
+        if target.is_finite() && delta_n.is_finite() {
+            self.mass_kg = target;
+            self.f_hat.z -= delta_n;
+        }
     }
 
     /// One 100 Hz update of the force law. `setpoint_input_m` feeds the setpoint filter,
@@ -139,7 +174,8 @@ impl PositionController {
             - gains.kd.mul_elem(e_v)
             - gains.kp.mul_elem(e_p)
             - gains.ki.mul_elem(self.integral);
-        let f_i = acc * gains.mass_kg + Vec3::Z * (gains.mass_kg * GRAVITY_M_S2);
+        let m = self.mass();
+        let f_i = acc * m + Vec3::Z * (m * GRAVITY_M_S2);
         let f = f_i - self.f_hat.clamp_abs(Vec3::splat(gains.fe_limit_n));
         let limited = Vec3::new(
             f.x.clamp(-gains.f_limit_xy_n, gains.f_limit_xy_n),
@@ -149,7 +185,7 @@ impl PositionController {
         self.force = if limited.is_finite() {
             limited
         } else {
-            Vec3::Z * (gains.mass_kg * GRAVITY_M_S2)
+            Vec3::Z * (m * GRAVITY_M_S2)
         };
         self.force
     }
@@ -205,7 +241,7 @@ mod tests {
             pose_latency_s: 0.0,
         };
         let mut c = PositionController::new(5.0, 30.0, 0.01);
-        c.reset(Vec3::ZERO);
+        c.reset(Vec3::ZERO, 0.033);
         for target in [
             Vec3::new(100.0, -100.0, 100.0),
             Vec3::new(-100.0, 100.0, -100.0),
@@ -233,6 +269,7 @@ mod tests {
             pose_latency_s: 0.0,
         };
         let mut c = PositionController::new(5.0, 30.0, 0.01);
+        c.reset(Vec3::ZERO, 0.033);
         // Hovering a 0.037 kg drone: thrust = 0.037 g, specific force = g.
         let thrust = Vec3::Z * (0.037 * GRAVITY_M_S2);
         for _ in 0..500 {

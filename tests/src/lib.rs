@@ -1,1 +1,51 @@
-//! Shared helpers for the workspace-level tests.
+//! Shared helpers for the workspace-level tests: scenario runs over several seeds.
+
+use swarmdeck_sim::scenario::{self, Controller, ScenarioConfig, ScenarioName, ScenarioReport};
+
+/// Runs `name` with `controller` for each seed, `drones` drones each, default noise and mass
+/// spread, and returns the reports.
+pub fn run_seeds(
+    name: ScenarioName,
+    controller: Controller,
+    seeds: &[u64],
+    drones: usize,
+) -> Vec<ScenarioReport> {
+    seeds
+        .iter()
+        .map(|&seed| {
+            scenario::run(
+                name,
+                &ScenarioConfig {
+                    seed,
+                    drones,
+                    controller,
+                    ..ScenarioConfig::default()
+                },
+            )
+        })
+        .collect()
+}
+
+/// One line per report for assertion messages.
+pub fn describe(reports: &[ScenarioReport]) -> String {
+    reports
+        .iter()
+        .map(|r| {
+            format!(
+                "seed {} rmse {:.4} raw {:.4} offset {:.4} overshoot {:?} tilt {:.1} contact {:?} detected {:?} pushes {:?}/{:?} false {:?}",
+                r.seed,
+                r.rmse_m,
+                r.rmse_raw_m,
+                r.offset_xy_m,
+                r.max_overshoot_m,
+                r.max_tilt_deg,
+                r.contact_t_s,
+                r.detected_t_s,
+                r.detected,
+                r.pushes,
+                r.false_detections
+            )
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}

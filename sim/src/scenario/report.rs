@@ -51,6 +51,9 @@ pub struct ScenarioReport {
     pub rmse_m: f64,
     /// Per-axis RMS error against `p_d` [m].
     pub rmse_axis_m: [f64; 3],
+    /// Mean horizontal offset against `p_d`: the norm of each drone's mean x/y error over the
+    /// scored window, averaged over the drones [m] (the paper's "x/y offset").
+    pub offset_xy_m: f64,
     /// 3-D RMS error against the raw commanded setpoint [m].
     pub rmse_raw_m: f64,
     /// Largest overshoot past a step's target, along the step (step scenario) [m].

@@ -46,6 +46,7 @@ pub fn run(name: ScenarioName, config: &ScenarioConfig) -> ScenarioReport {
 /// Per-drone accumulators of squared errors.
 #[derive(Clone, Copy, Debug, Default)]
 struct Score {
+    sum_axis: [f64; 3],
     sum_sq_axis: [f64; 3],
     sum_sq_raw: f64,
     count: u64,
@@ -241,6 +242,9 @@ impl Run {
             if self.scoring {
                 let s = &mut self.scores[i];
                 let e = p - tel.position_desired_m;
+                s.sum_axis[0] += f64::from(e.x);
+                s.sum_axis[1] += f64::from(e.y);
+                s.sum_axis[2] += f64::from(e.z);
                 s.sum_sq_axis[0] += f64::from(e.x * e.x);
                 s.sum_sq_axis[1] += f64::from(e.y * e.y);
                 s.sum_sq_axis[2] += f64::from(e.z * e.z);
@@ -294,6 +298,13 @@ impl Run {
             tilt = tilt.max(s.max_tilt_rad);
         }
         let n = count.max(1) as f64;
+        let offsets: Vec<f64> = self
+            .scores
+            .iter()
+            .filter(|s| s.count > 0)
+            .map(|s| (s.sum_axis[0] / s.count as f64).hypot(s.sum_axis[1] / s.count as f64))
+            .collect();
+        let offset_xy_m = offsets.iter().sum::<f64>() / offsets.len().max(1) as f64;
         let mut r = std::mem::take(&mut self.report);
         r.scenario = name.name().into();
         r.seed = config.seed;
@@ -303,6 +314,7 @@ impl Run {
         r.rmse_axis_m = axis.map(|a| (a / n).sqrt());
         r.rmse_m = ((axis[0] + axis[1] + axis[2]) / n).sqrt();
         r.rmse_raw_m = (raw / n).sqrt();
+        r.offset_xy_m = offset_xy_m;
         r.max_tilt_deg = tilt.to_degrees();
         r.scored_window_s = self.window;
         r.events = self.events;

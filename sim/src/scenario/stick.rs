@@ -2,8 +2,9 @@
 //!
 //! This is the ground-station side of manual flight (the server's gamepad path uses it too):
 //! sticks in `[−1, 1]` with a dead zone give a velocity of at most `max_speed_m_s` horizontally
-//! (the paper's 1.5 m/s) and `max_climb_m_s` vertically; the setpoint position integrates it,
-//! clamped to a box, and the acceleration is the velocity's rate of change. The drone gets a
+//! (the paper's 1.5 m/s) and `max_climb_m_s` vertically, reached with at most `max_accel_m_s2`;
+//! the setpoint position integrates it, clamped to a box, and the acceleration is the velocity's
+//! rate of change. The drone gets a
 //! full setpoint (position, velocity, acceleration), so its setpoint filter can run without lag.
 
 use swarmdeck_firmware::math::Vec3;
@@ -37,6 +38,8 @@ pub struct StickIntegrator {
     pub max_speed_m_s: f32,
     /// Largest vertical speed [m/s].
     pub max_climb_m_s: f32,
+    /// Largest rate of change of the setpoint velocity [m/s²] (smooths stick jerks and stops).
+    pub max_accel_m_s2: f32,
     /// Largest yaw rate [rad/s].
     pub max_yaw_rate_rad_s: f32,
     /// Deflections below this are zero.
@@ -56,6 +59,7 @@ impl StickIntegrator {
             max_speed_m_s: 1.5,
             max_climb_m_s: 0.5,
             max_yaw_rate_rad_s: 1.5,
+            max_accel_m_s2: 4.0,
             dead_zone: 0.05,
             bounds_m: (Vec3::new(-50.0, -50.0, 0.1), Vec3::new(50.0, 50.0, 5.0)),
         }
@@ -82,8 +86,15 @@ impl StickIntegrator {
         if v_xy.norm() > 1.0 {
             v_xy = v_xy / v_xy.norm();
         }
-        let mut v =
+        let target =
             v_xy * self.max_speed_m_s + Vec3::Z * (self.shape(sticks.up) * self.max_climb_m_s);
+        let dt_s = if dt_s.is_finite() {
+            dt_s.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let dv = (target - self.velocity_m_s).clamp_norm(self.max_accel_m_s2 * dt_s);
+        let mut v = self.velocity_m_s + dv;
         let yaw_rate = self.shape(sticks.yaw_left) * self.max_yaw_rate_rad_s;
         let (lo, hi) = self.bounds_m;
         let mut p = self.position_m + v * dt_s;
@@ -99,7 +110,9 @@ impl StickIntegrator {
             }
         }
         if dt_s > 0.0 {
-            self.acceleration_m_s2 = (v - self.velocity_m_s) / dt_s;
+            // A stop at a bound is not an acceleration the drone can fly: report it capped.
+            self.acceleration_m_s2 =
+                ((v - self.velocity_m_s) / dt_s).clamp_norm(self.max_accel_m_s2);
         }
         self.position_m = p;
         self.velocity_m_s = v;
@@ -120,8 +133,8 @@ mod tests {
     #[test]
     fn full_deflection_moves_at_the_speed_limit_and_diagonals_are_capped() {
         let mut s = StickIntegrator::new(Vec3::new(0.0, 0.0, 1.0), 0.0);
-        for _ in 0..100 {
-            s.update(
+        for _ in 0..200 {
+            let sp = s.update(
                 Sticks {
                     forward: 1.0,
                     left: 1.0,
@@ -129,9 +142,15 @@ mod tests {
                 },
                 0.01,
             );
+            assert!(sp.acceleration_m_s2.norm() <= 4.0 + 1e-4);
         }
         assert!((s.velocity_m_s.norm() - 1.5).abs() < 1e-5);
-        assert!((s.position_m.x.hypot(s.position_m.y) - 1.5).abs() < 1e-3);
+        // Ramps up at 4 m/s² (0.375 s, 0.28 m), then 1.625 s at full speed.
+        let travelled = s.position_m.x.hypot(s.position_m.y);
+        assert!(
+            (travelled - (0.28125 + 1.5 * 1.625)).abs() < 0.02,
+            "{travelled}"
+        );
     }
 
     #[test]

@@ -1,0 +1,218 @@
+//! The paper's four experiments (plus hover), flown headless with default sensor noise,
+//! latency and a mass spread, against the thresholds of the flight-core issue.
+
+use swarmdeck_sim::scenario::{self, Controller, ScenarioConfig, ScenarioName};
+use swarmdeck_tests::{describe, run_seeds};
+
+const SEEDS: [u64; 10] = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10];
+
+#[test]
+fn hover_full_stays_within_one_centimetre() {
+    let reports = run_seeds(ScenarioName::Hover, Controller::Full, &SEEDS, 4);
+    for r in &reports {
+        assert!(
+            r.rmse_m <= 0.01,
+            "hover RMSE above 1 cm:\n{}",
+            describe(&reports)
+        );
+        assert!(
+            r.events.iter().any(|e| e.kind == "landing_detected"),
+            "hover ends landed"
+        );
+    }
+}
+
+#[test]
+fn step_full_beats_the_paper_without_overshoot() {
+    let reports = run_seeds(ScenarioName::Step, Controller::Full, &SEEDS, 2);
+    for r in &reports {
+        assert!(
+            r.rmse_m < 0.263,
+            "step RMSE not below the paper's 0.263 m:\n{}",
+            describe(&reports)
+        );
+        let overshoot = r.max_overshoot_ratio.expect("step reports overshoot");
+        assert!(
+            overshoot <= 0.10,
+            "overshoot above 10 % of the 1 m step:\n{}",
+            describe(&reports)
+        );
+    }
+}
+
+#[test]
+fn manual_full_tracks_within_five_centimetres() {
+    let reports = run_seeds(ScenarioName::Manual, Controller::Full, &SEEDS, 2);
+    for r in &reports {
+        assert!(
+            r.rmse_m <= 0.05,
+            "manual RMSE above 5 cm:\n{}",
+            describe(&reports)
+        );
+    }
+}
+
+#[test]
+fn landing_on_a_box_is_detected_within_200_ms_and_stops_the_motors() {
+    let reports = run_seeds(ScenarioName::Landing, Controller::Full, &SEEDS, 4);
+    for r in &reports {
+        let (contact, detected) = (r.contact_t_s, r.detected_t_s);
+        let (Some(c), Some(d)) = (contact, detected) else {
+            panic!(
+                "a landing was not detected (or never touched the box):\n{}",
+                describe(&reports)
+            );
+        };
+        assert!(
+            d >= c - 1e-9,
+            "detected before contact:\n{}",
+            describe(&reports)
+        );
+        assert!(
+            d - c <= 0.2,
+            "detected more than 0.2 s after contact:\n{}",
+            describe(&reports)
+        );
+        assert_eq!(
+            r.motors_stopped,
+            Some(true),
+            "motors still running:\n{}",
+            describe(&reports)
+        );
+    }
+}
+
+#[test]
+fn pushes_are_detected_and_quiet_hover_raises_no_event() {
+    let reports = run_seeds(ScenarioName::Collision, Controller::Full, &SEEDS, 2);
+    for r in &reports {
+        let (pushes, detected) = (r.pushes.unwrap_or(0), r.detected.unwrap_or(0));
+        assert!(pushes >= 16, "{}", describe(&reports));
+        assert!(
+            detected as f64 >= 0.95 * pushes as f64,
+            "too few pushes detected:\n{}",
+            describe(&reports)
+        );
+        assert_eq!(
+            r.false_detections,
+            Some(0),
+            "false detections:\n{}",
+            describe(&reports)
+        );
+        let returned = r
+            .events
+            .iter()
+            .filter(|e| e.kind == "collision_reaction_done")
+            .count();
+        assert!(
+            returned >= detected,
+            "every reaction ends and the drone returns:\n{}",
+            describe(&reports)
+        );
+    }
+}
+
+#[test]
+fn tilted_mocap_frame_offsets_the_paper_law_and_not_the_full_one() {
+    let tilted = |controller| {
+        scenario::run(
+            ScenarioName::Hover,
+            &ScenarioConfig {
+                seed: 7,
+                drones: 4,
+                mocap_tilt_deg: 2.0,
+                controller,
+                ..ScenarioConfig::default()
+            },
+        )
+    };
+    let paper = tilted(Controller::Paper);
+    let full = tilted(Controller::Full);
+    let both = describe(&[paper.clone(), full.clone()]);
+    assert!(
+        paper.offset_xy_m >= 0.1,
+        "the paper's law shows its x/y offset:\n{both}"
+    );
+    assert!(
+        full.rmse_m <= 0.015,
+        "the integral term removes it:\n{both}"
+    );
+}
+
+#[test]
+fn the_papers_law_hovers_without_a_tilt() {
+    let reports = run_seeds(ScenarioName::Hover, Controller::Paper, &SEEDS, 1);
+    for r in &reports {
+        assert!(
+            r.rmse_m < 0.05 && r.max_tilt_deg < 10.0,
+            "{}",
+            describe(&reports)
+        );
+    }
+}
+
+#[test]
+fn the_published_gains_do_not_hover_in_this_model() {
+    // A finding, kept as a test so that it is re-checked: the gains exactly as printed, with the
+    // literal pre-filter reading, lose the hover (see ARCHITECTURE.md). If a model change makes
+    // them fly, this fails and the docs must be updated.
+    let r = scenario::run(
+        ScenarioName::Hover,
+        &ScenarioConfig {
+            params: Some(swarmdeck_firmware::Params::published()),
+            ..ScenarioConfig::default()
+        },
+    );
+    assert!(
+        r.rmse_m > 0.1 || r.max_tilt_deg > 20.0,
+        "{}",
+        describe(&[r])
+    );
+}
+
+#[test]
+fn same_seed_same_flight_other_seed_other_flight() {
+    let run = |seed| {
+        scenario::run(
+            ScenarioName::Hover,
+            &ScenarioConfig {
+                seed,
+                drones: 2,
+                ..ScenarioConfig::default()
+            },
+        )
+    };
+    let (a, b, c) = (run(11), run(11), run(12));
+    assert_eq!(a.trace, b.trace);
+    assert_eq!(a.rmse_m, b.rmse_m);
+    assert_ne!(a.trace, c.trace);
+}
+
+#[test]
+fn results_do_not_depend_on_the_physics_step_beyond_1_khz() {
+    // Justifies the 1 kHz default: halving and quartering the step changes the scores by
+    // far less than the thresholds they are held to.
+    for name in [ScenarioName::Hover, ScenarioName::Step] {
+        let at = |physics_hz| {
+            scenario::run(
+                name,
+                &ScenarioConfig {
+                    seed: 3,
+                    physics_hz,
+                    ..ScenarioConfig::default()
+                },
+            )
+        };
+        let (r1, r4) = (at(1000), at(4000));
+        let d = (r1.rmse_m - r4.rmse_m).abs();
+        assert!(
+            d < 0.003,
+            "{name:?}: 1 kHz {:.4} vs 4 kHz {:.4}",
+            r1.rmse_m,
+            r4.rmse_m
+        );
+        if let (Some(o1), Some(o4)) = (r1.max_overshoot_m, r4.max_overshoot_m) {
+            assert!((o1 - o4).abs() < 0.01, "{name:?} overshoot {o1} vs {o4}");
+        }
+    }
+}
