@@ -8,7 +8,7 @@ use swarmdeck_tests::{describe, run_seeds};
 fn print_margins() {
     let seeds: Vec<u64> = (1..=10).collect();
     for name in ScenarioName::ALL {
-        for c in [Controller::Full] {
+        for c in [Controller::Paper, Controller::Full] {
             println!(
                 "== {} {}\n{}",
                 name.name(),
