@@ -39,6 +39,7 @@ pub(crate) struct Env {
     pub dropout_enter: f32,
     pub dropout_exit: f32,
     pub mocap_from_world: Quat,
+    pub mocap_tilted: bool,
     pub aero_drag: bool,
     pub wind_force_n: Vec3,
     pub boxes: Vec<BoxObstacle>,
@@ -81,6 +82,7 @@ impl Env {
             dropout_enter: c.mocap.dropout_enter_prob,
             dropout_exit: 1.0 / c.mocap.dropout_mean_frames,
             mocap_from_world: Quat::from_axis_angle(axis, c.mocap.tilt_deg.to_radians()),
+            mocap_tilted: c.mocap.tilt_deg != 0.0,
             aero_drag: c.aero_drag,
             wind_force_n: c.wind_force_n,
             boxes: c.boxes.clone(),
@@ -171,6 +173,7 @@ pub(crate) struct Drone {
     gyro_bias: Vec3,
     accel_bias: Vec3,
     body_from_marker: Quat,
+    marker_is_body: bool,
     mocap_queue: [MocapSlot; MOCAP_QUEUE_CAPACITY],
     mocap_head: u8,
     mocap_len: u8,
@@ -180,6 +183,14 @@ pub(crate) struct Drone {
     pub last_input: TickInput,
     pub events: Vec<(u64, Event)>,
     pub island: u32,
+}
+
+/// Steps every island-free drone of `drones` through the plan, one drone at a time (its state
+/// stays in cache for the whole plan). Interleaving two drones step by step was measured: no gain.
+pub(crate) fn run_solo(drones: &mut [Drone], env: &Env, plan: &StepPlan) {
+    for d in drones.iter_mut().filter(|d| d.island == NO_ISLAND) {
+        d.run(env, plan);
+    }
 }
 
 /// The RNG stream of drone `index` under `seed`: independent of thread count and of the other
@@ -330,6 +341,7 @@ impl Drone {
             gyro_bias,
             accel_bias,
             body_from_marker: spawn.body_from_marker.normalize_or_identity(),
+            marker_is_body: spawn.body_from_marker.normalize_or_identity() == Quat::IDENTITY,
             mocap_queue: [EMPTY_SLOT; MOCAP_QUEUE_CAPACITY],
             mocap_head: 0,
             mocap_len: 0,
@@ -377,9 +389,21 @@ impl Drone {
                 return;
             }
         }
-        let world_from_marker = self.world_from_body * self.body_from_marker;
-        let mut position_m = env.mocap_from_world.rotate(self.pos);
-        let mut mocap_from_marker = env.mocap_from_world * world_from_marker;
+        // Identity marker rotation and zero tilt are skipped: bit-identical (rotating by the
+        // identity quaternion is exact) and cheaper.
+        let world_from_marker = if self.marker_is_body {
+            self.world_from_body
+        } else {
+            self.world_from_body * self.body_from_marker
+        };
+        let (mut position_m, mut mocap_from_marker) = if env.mocap_tilted {
+            (
+                env.mocap_from_world.rotate(self.pos),
+                env.mocap_from_world * world_from_marker,
+            )
+        } else {
+            (self.pos, world_from_marker)
+        };
         let (dp, dtheta) = normals6(
             &mut self.rng,
             &env.zig,
@@ -388,7 +412,7 @@ impl Drone {
         );
         position_m += dp;
         if env.mocap_rot_noise > 0.0 {
-            mocap_from_marker = mocap_from_marker.integrate_body_rate(dtheta, 1.0);
+            mocap_from_marker = integrate_attitude(mocap_from_marker, dtheta, 1.0);
         }
         let slot = MocapSlot {
             deliver_step: step + env.mocap_latency_steps,
@@ -534,20 +558,27 @@ impl Drone {
         // Rotation: J ω̇ = (J ω) × ω + τ, semi-implicit; exact quaternion step with the new ω.
         let jw = self.omega.mul_elem(INERTIA_KG_M2);
         let omega_dot = (jw.cross(self.omega) + torque_b).mul_elem(env.inv_inertia);
-        let omega = guard_norm(
-            (self.omega + omega_dot * dt).finite_or_zero(),
-            BODY_RATE_GUARD_RAD_S,
-        );
-        self.omega = omega;
-        self.world_from_body = integrate_attitude(q, omega, dt);
+        let omega = guard_norm(self.omega + omega_dot * dt, BODY_RATE_GUARD_RAD_S);
+        let q_next = integrate_attitude(q, omega, dt);
 
         // Translation: m p̈ = −m g e3 + R (T e3) + f, semi-implicit Euler.
         let acc = (z_body * thrust_total + f_other) * self.inv_mass - Vec3::Z * GRAVITY_M_S2;
-        let vel = guard_norm((self.vel + acc * dt).finite_or_zero(), SPEED_GUARD_M_S);
-        self.vel = vel;
-        self.pos = (self.pos + vel * dt).finite_or_zero();
+        let vel = guard_norm(self.vel + acc * dt, SPEED_GUARD_M_S);
+        let pos = self.pos + vel * dt;
+        // One test for all: a sum of finite numbers is finite (or overflows, which is garbage
+        // too); on anything else every vector is cleaned (the attitude already is).
+        let check = omega.x + omega.y + omega.z + vel.x + vel.y + vel.z;
+        let check = check + pos.x + pos.y + pos.z + f_other.x + f_other.y + f_other.z;
+        if check.is_finite() {
+            (self.omega, self.vel, self.pos, self.f_other_w) = (omega, vel, pos, f_other);
+        } else {
+            self.omega = omega.finite_or_zero();
+            self.vel = vel.finite_or_zero();
+            self.pos = pos.finite_or_zero();
+            self.f_other_w = f_other.finite_or_zero();
+        }
+        self.world_from_body = q_next;
         self.thrust_total_n = thrust_total;
-        self.f_other_w = f_other.finite_or_zero();
     }
 
     /// Spring-damper contacts of the feet (and, when tilted far, the top points) against the floor and every box: total force [N] and

@@ -9,7 +9,7 @@
 use crate::broadphase::{BroadPhase, Islands};
 use crate::config::{ConfigError, DroneSpawn, FIRMWARE_HZ, WorldConfig, check};
 use crate::constants::DRONE_RADIUS_M;
-use crate::drone::{Drone, Env, NO_ISLAND, PushProfile, StepPlan, pair_force};
+use crate::drone::{Drone, Env, NO_ISLAND, PushProfile, StepPlan, pair_force, run_solo};
 use rayon::prelude::*;
 use swarmdeck_firmware::math::{Quat, Vec3};
 use swarmdeck_firmware::{Command, CommandError, Event, Firmware, TickInput};
@@ -373,21 +373,16 @@ impl World {
             mocap_mask,
         };
         let env = &self.env;
-        let solo = |d: &mut Drone| {
-            if d.island == NO_ISLAND {
-                d.run(env, &plan);
-            }
-        };
         match &self.pool {
             Some(pool) if self.drones.len() > 1 => {
                 let chunk = self.drones.len().div_ceil(self.threads * 4).max(1);
                 pool.install(|| {
                     self.drones
                         .par_chunks_mut(chunk)
-                        .for_each(|c| c.iter_mut().for_each(solo))
+                        .for_each(|c| run_solo(c, env, &plan))
                 });
             }
-            _ => self.drones.iter_mut().for_each(solo),
+            _ => run_solo(&mut self.drones, env, &plan),
         }
         let n_islands = self.islands.count();
         if n_islands == 0 {
