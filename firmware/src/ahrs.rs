@@ -103,10 +103,21 @@ impl Ahrs {
         }
         let gyro = gyro_rad_s.finite_or_zero();
         let mut error = Vec3::ZERO;
-        let a_norm = accel_m_s2.norm();
-        if a_norm.is_finite() && (a_norm - GRAVITY_M_S2).abs() < 0.1 * GRAVITY_M_S2 {
-            let up_measured = accel_m_s2 / a_norm;
-            let up_predicted = self.world_from_body.inverse_rotate(Vec3::Z);
+        // Gate on |a| within 10 % of g, compared squared (no square root outside the gate).
+        let a2 = accel_m_s2.norm_squared();
+        let (lo, hi) = (
+            0.81 * GRAVITY_M_S2 * GRAVITY_M_S2,
+            1.21 * GRAVITY_M_S2 * GRAVITY_M_S2,
+        );
+        if a2 > lo && a2 < hi {
+            let up_measured = accel_m_s2 / libm::sqrtf(a2);
+            // World z in the body frame: the third row of the rotation matrix.
+            let Quat { w, x, y, z } = self.world_from_body;
+            let up_predicted = Vec3::new(
+                2.0 * (x * z - w * y),
+                2.0 * (y * z + w * x),
+                1.0 - 2.0 * (x * x + y * y),
+            );
             let e = up_measured.cross(up_predicted);
             error += e * gains.kp_acc;
         }

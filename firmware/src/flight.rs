@@ -186,7 +186,8 @@ pub struct Firmware {
     failsafe_thrust_n: f32,
     // Outputs.
     motors: MotorOutput,
-    telemetry: Telemetry,
+    /// The raw setpoint of the last position step (after the collision offset) [m].
+    setpoint_raw_m: Vec3,
     events: [Option<Event>; EVENT_CAPACITY],
     event_head: usize,
     event_len: usize,
@@ -252,7 +253,7 @@ impl Firmware {
             manual_zero_ticks: 0,
             failsafe_thrust_n: 0.0,
             motors: MotorOutput::default(),
-            telemetry: Telemetry::default(),
+            setpoint_raw_m: Vec3::ZERO,
             events: [None; EVENT_CAPACITY],
             event_head: 0,
             event_len: 0,
@@ -298,11 +299,6 @@ impl Firmware {
     /// The current flight state.
     pub fn state(&self) -> FlightState {
         self.state
-    }
-
-    /// The latest telemetry snapshot.
-    pub fn telemetry(&self) -> &Telemetry {
-        &self.telemetry
     }
 
     /// Takes the oldest pending event, if any.
@@ -562,7 +558,6 @@ impl Firmware {
             self.position_step();
         }
         self.attitude_step();
-        self.update_telemetry();
         self.motors
     }
 
@@ -802,7 +797,7 @@ impl Firmware {
             _ => (self.current_target(), Vec3::ZERO),
         };
         let raw = target + self.collision_offset_m;
-        self.telemetry.setpoint_raw_m = raw;
+        self.setpoint_raw_m = raw;
         let integrate = self.state == FlightState::Flying;
         if integrate && p.pos_mass_adapt > 0.0 {
             self.position.adapt_mass(p.pos_mass_adapt, &gains, DT_POS_S);
@@ -868,33 +863,38 @@ impl Firmware {
         };
     }
 
-    fn update_telemetry(&mut self) {
-        let t = &mut self.telemetry;
-        t.tick = self.tick;
-        t.state = self.state;
-        t.position_m = self.position.measurement.value;
-        t.velocity_m_s = self.position.measurement.rate;
-        t.world_from_body = self.ahrs.world_from_body;
-        t.gyro_filtered_rad_s = self.gyro_filtered;
-        t.position_desired_m = self.position.setpoint.value;
-        t.velocity_desired_m_s = self.position.setpoint.rate;
-        t.acceleration_desired_m_s2 = self.position.setpoint.accel;
-        t.force_estimate_n = self.position.f_hat;
-        t.collision_force_n = self.collision.high;
-        t.force_command_n = self.position.force;
-        t.attitude_desired = self.attitude_desired;
-        t.attitude_filtered = self.attitude.q_df;
-        t.thrust_n = self.allocation.thrust_n;
-        t.torque_nm = self.torque_nm;
-        t.torque_disturbance_nm = self.attitude.d_hat;
-        t.motor_thrust_n = self.allocation.motor_thrust_n;
-        t.motor_pwm = self.motors.pwm;
-        t.battery_v = self.battery_v;
-        t.current_a = self.current_a;
-        t.pose_age_ticks = self.pose_age_ticks.min(u32::from(u16::MAX)) as u16;
-        t.position_integral_m_s = self.position.integral;
-        if !self.state.motors_enabled() {
-            t.setpoint_raw_m = self.position.setpoint.value;
+    /// A snapshot of the internals, built on demand (the tick does not pay for it).
+    pub fn telemetry(&self) -> Telemetry {
+        Telemetry {
+            tick: self.tick,
+            state: self.state,
+            position_m: self.position.measurement.value,
+            velocity_m_s: self.position.measurement.rate,
+            world_from_body: self.ahrs.world_from_body,
+            gyro_filtered_rad_s: self.gyro_filtered,
+            setpoint_raw_m: if self.state.motors_enabled() {
+                self.setpoint_raw_m
+            } else {
+                self.position.setpoint.value
+            },
+            position_desired_m: self.position.setpoint.value,
+            velocity_desired_m_s: self.position.setpoint.rate,
+            acceleration_desired_m_s2: self.position.setpoint.accel,
+            force_estimate_n: self.position.f_hat,
+            collision_force_n: self.collision.high,
+            force_command_n: self.position.force,
+            attitude_desired: self.attitude_desired,
+            attitude_filtered: self.attitude.q_df,
+            thrust_n: self.allocation.thrust_n,
+            torque_nm: self.torque_nm,
+            torque_disturbance_nm: self.attitude.d_hat,
+            motor_thrust_n: self.allocation.motor_thrust_n,
+            motor_pwm: self.motors.pwm,
+            battery_v: self.battery_v,
+            current_a: self.current_a,
+            pose_age_ticks: self.pose_age_ticks.min(u32::from(u16::MAX)) as u16,
+            position_integral_m_s: self.position.integral,
+            mass_estimate_kg: self.position.mass_kg,
         }
     }
 }

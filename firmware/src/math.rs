@@ -94,10 +94,11 @@ impl Vec3 {
     /// Component-wise clamp to `[-limit, limit]`.
     #[inline]
     pub fn clamp_abs(self, limit: Self) -> Self {
+        // min/max rather than `clamp`: no range assertion in the hot loop (NaN limits propagate).
         Self::new(
-            self.x.clamp(-limit.x, limit.x),
-            self.y.clamp(-limit.y, limit.y),
-            self.z.clamp(-limit.z, limit.z),
+            self.x.min(limit.x).max(-limit.x),
+            self.y.min(limit.y).max(-limit.y),
+            self.z.min(limit.z).max(-limit.z),
         )
     }
     /// Scales the vector down so that its norm is at most `max_norm`.
@@ -329,6 +330,13 @@ impl Quat {
     pub fn integrate_body_rate(self, omega_rad_s: Vec3, dt_s: f32) -> Self {
         let half = omega_rad_s * (0.5 * dt_s);
         let a2 = half.norm_squared();
+        if a2 < 1e-4 {
+            // |ω dt| < 0.02 rad (10 rad/s at 500 Hz): `normalize([1, ω dt/2])` is the exact
+            // rotation to within a relative angle error of (ω dt)²/12 < 4e-5; the Newton
+            // renormalisation below does the normalising.
+            let dq = Self::new(1.0, half.x, half.y, half.z);
+            return (self * dq).renormalize();
+        }
         // Taylor series of cos(a) and sin(a)/a; exact to f32 for |a| < 0.1 rad per step.
         let (c, s) = if a2 < 1e-2 {
             (

@@ -49,14 +49,17 @@ pub fn pwm_commands(thrust_n: [f32; 4], battery_v: f32, ref_v: f32) -> [u16; 4] 
         ref_v
     };
     let ratio = ref_v / v;
-    thrust_n.map(|t| {
+    let one = |t: f32| {
         let p = pwm_at_ref_from_thrust(t) * ratio;
-        if p.is_finite() {
-            p.clamp(0.0, 65535.0) as u16
-        } else {
-            0
-        }
-    })
+        // `as` saturates and maps NaN to 0.
+        p.clamp(0.0, 65535.0) as u16
+    };
+    [
+        one(thrust_n[0]),
+        one(thrust_n[1]),
+        one(thrust_n[2]),
+        one(thrust_n[3]),
+    ]
 }
 
 #[cfg(test)]

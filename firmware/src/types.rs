@@ -309,4 +309,6 @@ pub struct Telemetry {
     pub pose_age_ticks: u16,
     /// Position-integral state [m·s] (full controller only).
     pub position_integral_m_s: Vec3,
+    /// Effective mass the position loop uses [kg] (nominal, or its estimate).
+    pub mass_estimate_kg: f32,
 }

@@ -160,10 +160,10 @@ proptest! {
         for (input, command) in steps {
             if let Some(c) = command {
                 let before_state = fw.state();
-                let before = *fw.telemetry();
+                let before = fw.telemetry();
                 if fw.command(c).is_err() {
                     prop_assert_eq!(fw.state(), before_state);
-                    prop_assert_eq!(*fw.telemetry(), before);
+                    prop_assert_eq!(fw.telemetry(), before);
                 }
             }
             fw.tick(&input);
