@@ -260,6 +260,16 @@ pub(crate) fn integrate_attitude(q: Quat, omega_rad_s: Vec3, dt_s: f32) -> Quat 
     }
 }
 
+/// Components below 1e-12 set to zero. A drone at rest on its feet has rates and speeds that
+/// decay exponentially towards zero, and with them its attitude's tilt components; left alone
+/// they reach the subnormal range, where x86 float arithmetic is many times slower (measured: a
+/// resting drone cost twice a flying one). 1e-12 m/s, rad/s or rad is far below anything physical.
+#[inline]
+fn flush_tiny(v: Vec3) -> Vec3 {
+    let f = |x: f32| if x.abs() < 1e-12 { 0.0 } else { x };
+    Vec3::new(f(v.x), f(v.y), f(v.z))
+}
+
 /// `v` scaled down to norm `limit` if longer (the square root only when it is).
 #[inline]
 fn guard_norm(v: Vec3, limit: f32) -> Vec3 {
@@ -558,12 +568,17 @@ impl Drone {
         // Rotation: J ω̇ = (J ω) × ω + τ, semi-implicit; exact quaternion step with the new ω.
         let jw = self.omega.mul_elem(INERTIA_KG_M2);
         let omega_dot = (jw.cross(self.omega) + torque_b).mul_elem(env.inv_inertia);
-        let omega = guard_norm(self.omega + omega_dot * dt, BODY_RATE_GUARD_RAD_S);
+        let omega = flush_tiny(guard_norm(
+            self.omega + omega_dot * dt,
+            BODY_RATE_GUARD_RAD_S,
+        ));
         let q_next = integrate_attitude(q, omega, dt);
+        let f = |x: f32| if x.abs() < 1e-12 { 0.0 } else { x };
+        let q_next = Quat::new(q_next.w, f(q_next.x), f(q_next.y), f(q_next.z));
 
         // Translation: m p̈ = −m g e3 + R (T e3) + f, semi-implicit Euler.
         let acc = (z_body * thrust_total + f_other) * self.inv_mass - Vec3::Z * GRAVITY_M_S2;
-        let vel = guard_norm(self.vel + acc * dt, SPEED_GUARD_M_S);
+        let vel = flush_tiny(guard_norm(self.vel + acc * dt, SPEED_GUARD_M_S));
         let pos = self.pos + vel * dt;
         // One test for all: a sum of finite numbers is finite (or overflows, which is garbage
         // too); on anything else every vector is cleaned (the attitude already is).
@@ -584,21 +599,38 @@ impl Drone {
     /// Spring-damper contacts of the feet (and, when tilted far, the top points) against the floor and every box: total force [N] and
     /// torque about the centre of mass [N·m], both world frame.
     fn surface_contacts(&mut self, env: &Env, step: u64) -> (Vec3, Vec3) {
-        let q = self.world_from_body;
-        let omega_w = q.rotate(self.omega);
+        // Rotation matrix columns (body axes in the world) once, instead of a quaternion
+        // rotation per point.
+        let Quat { w, x, y, z } = self.world_from_body;
+        let c0 = Vec3::new(
+            1.0 - 2.0 * (y * y + z * z),
+            2.0 * (x * y + w * z),
+            2.0 * (x * z - w * y),
+        );
+        let c1 = Vec3::new(
+            2.0 * (x * y - w * z),
+            1.0 - 2.0 * (x * x + z * z),
+            2.0 * (y * z + w * x),
+        );
+        let c2 = Vec3::new(
+            2.0 * (x * z + w * y),
+            2.0 * (y * z - w * x),
+            1.0 - 2.0 * (x * x + y * y),
+        );
+        let omega_w = c0 * self.omega.x + c1 * self.omega.y + c2 * self.omega.z;
         let mut force = Vec3::ZERO;
         let mut torque = Vec3::ZERO;
         // Top points only when tilted past 70° (body z·world z < cos 70°).
-        let points: &[Vec3] = if q.z_axis().z < 0.342 {
+        let points: &[Vec3] = if c2.z < 0.342 {
             &CONTACT_POINTS_ALL
         } else {
             &FOOT_POINTS_BODY_M
         };
         for &foot in points {
-            let r = q.rotate(foot);
+            let r = c0 * foot.x + c1 * foot.y + c2 * foot.z;
             let p = self.pos + r;
-            let v = self.vel + omega_w.cross(r);
             if p.z < 0.0 {
+                let v = self.vel + omega_w.cross(r);
                 let f = self.foot_force(Vec3::Z, -p.z, v);
                 force += f;
                 torque += r.cross(f);
@@ -607,6 +639,7 @@ impl Drone {
             if self.near_box {
                 for (bi, b) in env.boxes.iter().enumerate() {
                     if let Some((n, depth)) = box_penetration(p, b) {
+                        let v = self.vel + omega_w.cross(r);
                         let f = self.foot_force(n, depth, v);
                         force += f;
                         torque += r.cross(f);
