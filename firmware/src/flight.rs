@@ -175,7 +175,10 @@ pub struct Firmware {
     torque_nm: Vec3,
     // Setpoints and state-machine bookkeeping.
     source: Source,
+    /// Heading the attitude loop is given (slewed towards the target) [rad].
     yaw_rad: f32,
+    /// Heading last commanded [rad].
+    yaw_target_rad: f32,
     collision_offset_m: Vec3,
     collision_ticks_left: u32,
     collision_rearm_ticks: u32,
@@ -244,6 +247,7 @@ impl Firmware {
                 position_m: Vec3::ZERO,
             },
             yaw_rad: 0.0,
+            yaw_target_rad: 0.0,
             collision_offset_m: Vec3::ZERO,
             collision_ticks_left: 0,
             collision_rearm_ticks: 0,
@@ -368,6 +372,7 @@ impl Firmware {
         self.collision_ticks_left = 0;
         self.collision_rearm_ticks = secs_to_ticks(self.params.collision_rearm_s);
         self.yaw_rad = self.current_yaw();
+        self.yaw_target_rad = self.yaw_rad;
         self.sum_count = 0;
         self.sum_specific_force_world = Vec3::ZERO;
         self.sum_thrust_world_n = Vec3::ZERO;
@@ -431,7 +436,7 @@ impl Firmware {
                     position_m: from,
                     target_m: position_m,
                 };
-                self.yaw_rad = yaw_rad;
+                self.yaw_target_rad = wrap_pi(yaw_rad);
                 self.stream_watch = StreamWatch::Off;
             }
             Command::Setpoint(sp) => {
@@ -443,7 +448,7 @@ impl Firmware {
                 }
                 self.leave_collision_reaction();
                 if let YawSetpoint::Angle(yaw) = sp.yaw {
-                    self.yaw_rad = yaw;
+                    self.yaw_target_rad = wrap_pi(yaw);
                 }
                 self.source = Source::Stream(sp);
                 self.stream_age_ticks = 0;
@@ -466,6 +471,7 @@ impl Firmware {
                     // Thrust lock, as the stock firmware: spin only after a zero-thrust packet.
                     self.manual_unlocked = false;
                     self.yaw_rad = self.current_yaw();
+                    self.yaw_target_rad = self.yaw_rad;
                 }
                 if input.thrust == 0 {
                     self.manual_unlocked = true;
@@ -690,6 +696,7 @@ impl Firmware {
         };
         let deg = core::f32::consts::PI / 180.0;
         self.yaw_rad = wrap_pi(self.yaw_rad + input.yaw_rate_deg_s * deg * DT_POS_S);
+        self.yaw_target_rad = self.yaw_rad;
         let q = Quat::from_euler_zyx(input.roll_deg * deg, input.pitch_deg * deg, self.yaw_rad);
         self.attitude_desired = q;
         let thrust = if self.manual_unlocked {
@@ -745,7 +752,7 @@ impl Firmware {
             ..
         }) = self.source
         {
-            self.yaw_rad = wrap_pi(self.yaw_rad + rate * DT_POS_S);
+            self.yaw_target_rad = wrap_pi(self.yaw_target_rad + rate * DT_POS_S);
         }
         if takeoff_reached
             && self.state == FlightState::TakingOff
@@ -806,6 +813,12 @@ impl Firmware {
         let f = self
             .position
             .update(raw + lead, measured, integrate, &gains, DT_POS_S);
+        // Heading changes are slewed: a step in yaw would saturate the weakest axis and
+        // shake the thrust (which the collision filter would read as a hit).
+        let max_step = p.yaw_rate_max_rad_s * DT_POS_S;
+        self.yaw_rad = wrap_pi(
+            self.yaw_rad + wrap_pi(self.yaw_target_rad - self.yaw_rad).clamp(-max_step, max_step),
+        );
         self.attitude_desired = desired_attitude(f, self.yaw_rad);
         self.thrust_n = f.norm();
 

@@ -123,6 +123,7 @@ param_table! {
     // --- state machine -------------------------------------------------------------------------
     takeoff_speed_m_s: "sm.takeoffSpeed" ["m/s"] (0.05, 2.0) = 0.5, "Climb rate of the take-off setpoint ramp.";
     land_speed_m_s: "sm.landSpeed" ["m/s"] (0.05, 2.0) = 0.3, "Descent rate of the landing setpoint ramp.";
+    yaw_rate_max_rad_s: "sm.yawRateMax" ["rad/s"] (0.1, 10.0) = 1.5, "Largest rate at which a commanded heading is approached.";
     goto_speed_m_s: "sm.gotoSpeed" ["m/s"] (0.05, 3.0) = 1.0, "Speed of onboard GoTo moves.";
     land_force_n: "sm.landForce" ["N"] (0.0, 1.0) = 0.11, "Landing threshold on ‖f̂_e‖ (paper: 0.11 N).";
     land_fdo_z: "sm.landKDOZ" ["1/s"] (0.0, 50.0) = 0.0, "Force-observer z gain while landing (0 = keep pos.kDOZ, the paper).";

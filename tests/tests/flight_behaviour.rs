@@ -157,3 +157,67 @@ fn manual_flight_needs_a_zero_thrust_packet_first() {
             .any(|(_, k)| *k == EventKind::SetpointTimeoutHold)
     );
 }
+
+#[test]
+fn calibration_quaternion_maps_a_rotated_marker_body() {
+    // Markers mounted 20° off in yaw and 5° in roll: with q_bm set to match, the attitude
+    // estimate is the body's and a commanded heading is flown; without it, both are off.
+    let body_from_marker = swarmdeck_firmware::Quat::from_euler_zyx(0.087, 0.0, 0.349);
+    let marker_from_body = body_from_marker.conjugate();
+    let fly = |calibrated: bool| {
+        let mut params = Params::full();
+        if calibrated {
+            params.calib_qbm_w = marker_from_body.w;
+            params.calib_qbm_x = marker_from_body.x;
+            params.calib_qbm_y = marker_from_body.y;
+            params.calib_qbm_z = marker_from_body.z;
+        }
+        let spawn = DroneSpawn {
+            body_from_marker,
+            ..DroneSpawn::on_ground(0.0, 0.0).with_params(params)
+        };
+        let mut w = World::new(WorldConfig::default(), &[spawn]).unwrap();
+        w.run_for(0.5);
+        w.command(0, Command::Takeoff { height_m: 0.6 }).unwrap();
+        w.run_for(4.0);
+        w.command(
+            0,
+            Command::GoTo {
+                position_m: Vec3::new(0.0, 0.0, 0.6),
+                yaw_rad: 0.5,
+            },
+        )
+        .unwrap();
+        w.run_for(3.0);
+        let truth = w.ground_truth(0).unwrap();
+        let estimate = w.firmware(0).unwrap().telemetry().world_from_body;
+        assert!(
+            !events(&mut w)
+                .iter()
+                .any(|(_, k)| matches!(k, EventKind::CollisionDetected { .. })),
+            "turning is not a collision"
+        );
+        (truth, estimate.angle_to(truth.world_from_body))
+    };
+    let (good, good_error) = fly(true);
+    let (roll, pitch, yaw) = good.world_from_body.to_euler_zyx();
+    assert!(good_error < 0.01, "estimate is the body's: {good_error}");
+    assert!(
+        roll.abs() < 0.02 && pitch.abs() < 0.02 && (yaw - 0.5).abs() < 0.02,
+        "{roll} {pitch} {yaw}"
+    );
+    assert!(
+        (good.position_m - Vec3::new(0.0, 0.0, 0.6)).norm() < 0.03,
+        "{:?}",
+        good.position_m
+    );
+    let (bad, bad_error) = fly(false);
+    assert!(
+        bad_error > 0.3,
+        "uncalibrated estimate is the marker body's: {bad_error}"
+    );
+    assert!(
+        (bad.world_from_body.to_euler_zyx().2 - 0.5).abs() > 0.3,
+        "and the heading is off"
+    );
+}
