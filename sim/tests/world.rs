@@ -700,3 +700,74 @@ fn firmware_in_the_loop_takes_off_and_events_carry_exact_times() {
     assert!(((t * 500.0).round() - t * 500.0).abs() < 1e-6);
     assert!(w.drain_events().is_empty());
 }
+
+#[test]
+fn higher_physics_rates_rest_and_fall_alike() {
+    for hz in [2000, 4000] {
+        let config = WorldConfig {
+            physics_hz: hz,
+            ..WorldConfig::ideal()
+        };
+        let spawns = [
+            DroneSpawn::on_ground(0.0, 0.0),
+            DroneSpawn::at(Vec3::new(3.0, 0.0, 10.0)),
+        ];
+        let mut w = world(config, &spawns);
+        overrides(&mut w, [0; 4]);
+        w.run_for(1.0);
+        assert_eq!(w.step_count(), u64::from(hz));
+        let rest = gt(&w, 0);
+        assert!(
+            (rest.position_m.z - rest_height_m()).abs() < 2e-5,
+            "{hz} Hz: z {}",
+            rest.position_m.z
+        );
+        let a = w.last_tick_input(0).expect("ticked").imu.accel_m_s2;
+        assert!((a.z - GRAVITY_M_S2).abs() < 1e-3, "{hz} Hz: {a:?}");
+        let fall = gt(&w, 1);
+        assert!((fall.velocity_m_s.z + GRAVITY_M_S2).abs() < 1e-3, "{hz} Hz");
+    }
+}
+
+#[test]
+fn mocap_reports_the_marker_frame() {
+    let body_from_marker = Quat::from_yaw(0.3);
+    let spawn = DroneSpawn {
+        body_from_marker,
+        ..DroneSpawn::at(Vec3::new(0.0, 0.0, 2.0))
+    };
+    let mut w = world(WorldConfig::ideal(), &[spawn]);
+    overrides(&mut w, [0; 4]);
+    let q = gt(&w, 0).world_from_body;
+    w.step();
+    let pose = w.last_tick_input(0).expect("ticked").pose.expect("pose");
+    assert_eq!(pose.mocap_from_marker, q * body_from_marker);
+}
+
+#[test]
+fn mocap_noise_has_the_configured_spread() {
+    let mut config = WorldConfig::ideal();
+    config.mocap = MocapConfig {
+        position_noise_m: 0.0005,
+        orientation_noise_rad: 0.1f32.to_radians(),
+        ..MocapConfig::ideal(250)
+    };
+    let mut w = world(config, &[DroneSpawn::on_ground(0.0, 0.0)]);
+    overrides(&mut w, [0; 4]);
+    let truth = gt(&w, 0);
+    let (mut dx2, mut ang2, mut n) = (0.0f64, 0.0f64, 0.0f64);
+    for _ in 0..4000 {
+        w.run_steps(1);
+        if let Some(p) = w.last_tick_input(0).expect("ticked").pose {
+            dx2 += f64::from(p.position_m.x - truth.position_m.x).powi(2);
+            ang2 += f64::from(p.mocap_from_marker.angle_to(truth.world_from_body)).powi(2);
+            n += 1.0;
+        }
+        w.run_steps(3);
+    }
+    assert!(n > 3900.0);
+    assert!(((dx2 / n).sqrt() / 0.0005 - 1.0).abs() < 0.05);
+    // The angle of a 3-axis σ rotation vector has RMS √3·σ.
+    let expected = 3f64.sqrt() * 0.1f64.to_radians();
+    assert!(((ang2 / n).sqrt() / expected - 1.0).abs() < 0.05);
+}
