@@ -68,7 +68,9 @@ impl CollisionDetector {
             dt_s / (dt_s + gains.hpf_time_s)
         };
         self.low_prev = self.low;
-        self.low += (f_e_n - self.low) * (1.0 - libm::expf(-gains.lpf_gain * dt_s));
+        // `1 − e^{−K dt}` by its (1,1) Padé approximant (within 0.3 % for K dt ≤ 0.2).
+        let x = (gains.lpf_gain * dt_s).max(0.0);
+        self.low += (f_e_n - self.low) * (x / (1.0 + 0.5 * x));
         self.high = (self.high + self.low - self.low_prev) * a;
         self.high
     }

@@ -83,6 +83,8 @@ struct Derived {
     marker_from_body: Quat,
     /// `1 − exp(−dt/τ_motor)`, or 1 without a motor model.
     motor_lag_factor: f32,
+    /// `q_bm` is the identity (skip the product).
+    marker_is_body: bool,
 }
 
 impl Derived {
@@ -130,6 +132,9 @@ impl Derived {
             },
             marker_from_body: Quat::new(p.calib_qbm_w, p.calib_qbm_x, p.calib_qbm_y, p.calib_qbm_z)
                 .normalize_or_identity(),
+            marker_is_body: Quat::new(p.calib_qbm_w, p.calib_qbm_x, p.calib_qbm_y, p.calib_qbm_z)
+                .normalize_or_identity()
+                == Quat::IDENTITY,
         }
     }
 }
@@ -533,7 +538,11 @@ impl Firmware {
                 let q = pose.mocap_from_marker;
                 if q.is_finite() && q.norm_squared() > 1e-6 {
                     // The AHRS normalises it.
-                    pose_q = Some(q * self.derived.marker_from_body);
+                    pose_q = Some(if self.derived.marker_is_body {
+                        q
+                    } else {
+                        q * self.derived.marker_from_body
+                    });
                     self.pose_position_m = pose.position_m;
                     self.pose_age_ticks = 0;
                     self.has_pose = true;

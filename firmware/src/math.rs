@@ -409,7 +409,18 @@ impl Neg for Quat {
 /// Wraps an angle [rad] into `(-π, π]`.
 #[inline]
 pub fn wrap_pi(angle_rad: f32) -> f32 {
-    let two_pi = 2.0 * core::f32::consts::PI;
+    let pi = core::f32::consts::PI;
+    let two_pi = 2.0 * pi;
+    // Fast path for the usual case of an angle within one turn of the range.
+    if angle_rad > -pi && angle_rad <= pi {
+        return angle_rad;
+    }
+    if angle_rad > pi && angle_rad <= 3.0 * pi {
+        return angle_rad - two_pi;
+    }
+    if angle_rad > -3.0 * pi && angle_rad <= -pi {
+        return angle_rad + two_pi;
+    }
     let mut a = libm::remainderf(angle_rad, two_pi);
     if a <= -core::f32::consts::PI {
         a += two_pi;
@@ -445,6 +456,33 @@ mod tests {
         let q = Quat::from_euler_zyx(0.3, -0.2, 1.1);
         let (r, p, y) = q.to_euler_zyx();
         assert!((r - 0.3).abs() < 1e-5 && (p + 0.2).abs() < 1e-5 && (y - 1.1).abs() < 1e-5);
+    }
+
+    #[test]
+    fn wrap_pi_lands_in_range() {
+        for a in [
+            0.0f32,
+            3.0,
+            3.2,
+            -3.2,
+            7.0,
+            -7.0,
+            100.0,
+            -100.0,
+            core::f32::consts::PI,
+            -core::f32::consts::PI,
+        ] {
+            let w = wrap_pi(a);
+            assert!(
+                w > -core::f32::consts::PI - 1e-6 && w <= core::f32::consts::PI + 1e-6,
+                "{a} → {w}"
+            );
+            assert!(
+                (libm::sinf(w) - libm::sinf(a)).abs() < 1e-4
+                    && (libm::cosf(w) - libm::cosf(a)).abs() < 1e-4
+            );
+        }
+        assert!(wrap_pi(f32::NAN).is_nan());
     }
 
     #[test]

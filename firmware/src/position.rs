@@ -95,11 +95,13 @@ impl PositionController {
             return;
         }
         self.f_e = f_e;
-        let k = Vec3::new(
-            1.0 - libm::expf(-gains.fdo.x * dt_s),
-            1.0 - libm::expf(-gains.fdo.y * dt_s),
-            1.0 - libm::expf(-gains.fdo.z * dt_s),
-        );
+        // `1 − e^{−K dt}` by its (1,1) Padé approximant `x / (1 + x/2)`: within 0.2 % for
+        // K dt ≤ 0.15, and no `expf` in the loop.
+        let pade = |k: f32| {
+            let x = (k * dt_s).max(0.0);
+            x / (1.0 + 0.5 * x)
+        };
+        let k = Vec3::new(pade(gains.fdo.x), pade(gains.fdo.y), pade(gains.fdo.z));
         self.f_hat += (f_e - self.f_hat).mul_elem(k);
     }
 
