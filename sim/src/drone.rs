@@ -152,6 +152,8 @@ pub(crate) struct Drone {
     pub thrust_n: [f32; 4],
     /// PWM held since the last firmware tick.
     pub pwm: [u16; 4],
+    /// Effective PWM target per motor, `pwm·V_bat/3.7`, set at each tick.
+    motor_target: [f32; 4],
     thrust_gain: [f32; 4],
     pub mass_kg: f32,
     inv_mass: f32,
@@ -322,6 +324,7 @@ impl Drone {
             motor_state: [0.0; 4],
             thrust_n: [0.0; 4],
             pwm: [0; 4],
+            motor_target: [0.0; 4],
             thrust_gain,
             mass_kg,
             inv_mass: 1.0 / mass_kg,
@@ -493,6 +496,10 @@ impl Drone {
             env.inv_capacity_as,
             env.tick_s,
         );
+        // Effective PWM the motors head for until the next tick (the battery voltage is held
+        // over the tick too).
+        let v_scale = self.battery.loaded_v * (1.0 / PWM_REF_V);
+        self.motor_target = self.pwm.map(|p| f32::from(p) * v_scale);
         if !env.boxes.is_empty() {
             let reach = FOOT_REACH_M + self.vel.norm() * env.tick_s + 0.01;
             let p = self.pos;
@@ -515,18 +522,17 @@ impl Drone {
         let dt = env.dt_s;
         let q = self.world_from_body;
         // Motors: lag of the effective PWM, thrust and rotor speed from Förster's fits.
-        let v_scale = self.battery.loaded_v * (1.0 / PWM_REF_V);
         let mut thrust = [0.0f32; 4];
         let mut speed_sum = 0.0f32;
-        #[allow(
-            clippy::needless_range_loop,
-            reason = "four per-motor arrays, indexed by motor"
-        )]
-        for i in 0..4 {
-            let target = f32::from(self.pwm[i]) * v_scale;
-            let s = lag_step(self.motor_state[i], target, env.motor_keep);
-            self.motor_state[i] = s;
-            thrust[i] = self.thrust_gain[i] * thrust_from_pwm_n(s);
+        for ((state, &target), (t, &gain)) in self
+            .motor_state
+            .iter_mut()
+            .zip(&self.motor_target)
+            .zip(thrust.iter_mut().zip(&self.thrust_gain))
+        {
+            let s = lag_step(*state, target, env.motor_keep);
+            *state = s;
+            *t = gain * thrust_from_pwm_n(s);
             speed_sum += rotor_speed_rad_s(s);
         }
         self.thrust_n = thrust;
