@@ -217,7 +217,7 @@ fn uniform_sym(rng: &mut Xoshiro256PlusPlus, half_width: f32) -> f32 {
 }
 
 /// Two noise vectors, σ `s1` and `s2` (no draw when both are 0).
-#[inline]
+#[inline(always)]
 fn normals6(rng: &mut Xoshiro256PlusPlus, zig: &Ziggurat, s1: f32, s2: f32) -> (Vec3, Vec3) {
     if s1 > 0.0 || s2 > 0.0 {
         let (a, b) = zig.pair(rng);
@@ -244,15 +244,23 @@ fn normals2(rng: &mut Xoshiro256PlusPlus, zig: &Ziggurat, s1: f32, s2: f32) -> (
 /// cheaply on the hot path (constant reciprocals instead of divisions, and a Newton step for the
 /// renormalisation instead of a square root and a division: exact to f32 rounding because the
 /// product of two unit quaternions is unit to rounding). Large steps use the firmware's routine.
-#[inline]
+#[inline(always)]
 pub(crate) fn integrate_attitude(q: Quat, omega_rad_s: Vec3, dt_s: f32) -> Quat {
     let half = omega_rad_s * (0.5 * dt_s);
     let a2 = half.norm_squared();
     if a2 >= 1e-2 || a2.is_nan() {
         return q.integrate_body_rate(omega_rad_s, dt_s);
     }
-    let c = 1.0 - a2 * (0.5 - a2 * (1.0 / 24.0));
-    let s = 1.0 - a2 * (1.0 / 6.0 - a2 * (1.0 / 120.0));
+    // cos(a) and sin(a)/a by Taylor series; below a² = 1e-4 the fourth-order terms are under
+    // 5e-10, far below f32 rounding, and are left out (a shorter dependency chain).
+    let (c, s) = if a2 < 1e-4 {
+        (1.0 - 0.5 * a2, 1.0 - a2 * (1.0 / 6.0))
+    } else {
+        (
+            1.0 - a2 * (0.5 - a2 * (1.0 / 24.0)),
+            1.0 - a2 * (1.0 / 6.0 - a2 * (1.0 / 120.0)),
+        )
+    };
     let p = q * Quat::new(c, half.x * s, half.y * s, half.z * s);
     let n2 = p.norm_squared();
     if (n2 - 1.0).abs() < 1e-3 {
