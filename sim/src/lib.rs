@@ -9,6 +9,30 @@
 //! the world; motors M1 front-right (+x, −y), M2 back-right, M3 back-left, M4 front-left.
 //! All maths uses the firmware's `f32` [`Vec3`](swarmdeck_firmware::math::Vec3) and
 //! [`Quat`](swarmdeck_firmware::math::Quat).
+//!
+//! # Model
+//! - **Step rate.** 1 kHz by default (2, 4, … kHz allowed, any multiple of 500 Hz): two physics
+//!   steps per firmware tick, so the held PWM is integrated at twice the control rate; the
+//!   stiffest modes are the contact springs (`ω_n·dt` = 0.15 for 150 rad/s, rocking on the feet
+//!   ≈ 0.23), far inside the stability limit of semi-implicit Euler; the motor lag (30 ms) and
+//!   the attitude loop (≈ 8–20 rad/s) are resolved with errors well under 1 %.
+//! - **Rigid body.** `m p̈ = −m g e3 + R (T e3) + f`, `J ω̇ = (J ω) × ω + τ + d`, semi-implicit
+//!   Euler for ω, v, p and an exact exponential-map step of the attitude.
+//! - **Motors.** First-order lag of the effective PWM `pwm·V_bat/3.7` (∝ rotor speed), Förster's
+//!   thrust and speed fits, ±3 % gain spread, yaw torque `k·T`.
+//! - **Drag.** Rotor-induced drag of gym-pybullet-drones (`F = −k ⊙ v_body · Σω`, coefficients
+//!   from Förster 2015).
+//! - **Battery.** 1S LiPo: open-circuit curve of the stock firmware, internal resistance, constant
+//!   power load `∝ T^1.5` calibrated to 2.1 A at a 0.033 kg hover.
+//! - **Sensors.** IMU at each tick (bias, white noise, BMI088 ranges; the accelerometer reads the
+//!   specific force of the latest step), power sensor, mocap at 250 Hz with noise, latency
+//!   queue, Gilbert–Elliott dropouts and an exact frame tilt.
+//! - **Contacts.** Spring-dampers at 4 feet (and 4 top points when upside down) against the floor
+//!   and axis-aligned boxes (face of least penetration), friction damper capped at `μN`;
+//!   drone–drone spheres found by a sort-and-sweep broad phase.
+//! - **Threads.** The broad phase (every 10 ms) groups drones that may touch into islands; each
+//!   island steps on one thread with per-step pair forces, all other drones independently, each
+//!   with its own RNG stream: results are bit-identical for any thread count.
 
 pub mod battery;
 pub mod bench;

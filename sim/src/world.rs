@@ -375,7 +375,8 @@ impl World {
         let env = &self.env;
         match &self.pool {
             Some(pool) if self.drones.len() > 1 => {
-                let chunk = self.drones.len().div_ceil(self.threads * 4).max(1);
+                // Small chunks (about 16 per thread) keep the threads finishing together.
+                let chunk = self.drones.len().div_ceil(self.threads * 16).max(4);
                 pool.install(|| {
                     self.drones
                         .par_chunks_mut(chunk)
