@@ -17,6 +17,8 @@ use swarmdeck_firmware::{Command, CommandError, Event, Firmware, TickInput};
 /// The drone–drone broad phase (and so the islands) is refreshed every this many firmware ticks
 /// (every 10 ms at 500 Hz); threads meet only then.
 const BROADPHASE_TICKS: u64 = 5;
+/// Most worker threads [`World::set_threads`] starts.
+const MAX_THREADS: usize = 256;
 /// Slack added to each drone's grown sphere at a broad-phase refresh [m].
 const BROADPHASE_SLACK_M: f32 = 0.02;
 
@@ -149,15 +151,15 @@ impl World {
     }
 
     /// Sets the number of worker threads: 1 steps serially on the caller's thread, 0 uses all
-    /// cores. Results are bit-identical for every setting. If a pool cannot be built the world
-    /// stays serial. Returns the thread count in force.
+    /// cores (at most 256). Results are bit-identical for every setting. If a pool cannot be
+    /// built the world stays serial. Returns the thread count in force.
     pub fn set_threads(&mut self, threads: usize) -> usize {
         let t = if threads == 0 {
             std::thread::available_parallelism()
                 .map(|n| n.get())
                 .unwrap_or(1)
         } else {
-            threads
+            threads.min(MAX_THREADS)
         };
         if t <= 1 {
             self.pool = None;
