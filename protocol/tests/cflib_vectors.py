@@ -108,6 +108,11 @@ def commander_vectors():
     capture('full_state', lambda cf: c(cf).send_full_state_setpoint(
         [1.0, -0.5, 0.75], [0.1, 0.2, -0.3], [0.0, 0.0, 9.81],
         [0.0, 0.0, 0.38268343, 0.92387953], 0.5, -0.25, 1.0))
+    # Quaternion compression: largest component x (negative), then a tie |y| = |w|.
+    capture('full_state_quat_x', lambda cf: c(cf).send_full_state_setpoint(
+        [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [-0.8, 0.36, 0.48, 0.0], 0.0, 0.0, 0.0))
+    capture('full_state_quat_tie', lambda cf: c(cf).send_full_state_setpoint(
+        [-32.0, 32.0, 0.001], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.1, -0.7, 0.1, 0.7], 0.0, 0.0, 0.0))
     # Protocol version 8 and older get the legacy ids with the yaw rate negated.
     capture('velocity_world_legacy',
             lambda cf: c(cf).send_velocity_world_setpoint(0.5, -0.25, 1.0, 45.0), 8)
