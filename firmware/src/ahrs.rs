@@ -13,6 +13,9 @@ use crate::math::{Quat, Vec3};
 /// Past estimates kept for latency compensation (at 500 Hz: 30 ms).
 pub const HISTORY_LEN: usize = 16;
 
+/// Updates without a mocap orientation after which the accelerometer correction is used.
+pub const ACCEL_AFTER_UPDATES: u16 = 10;
+
 /// Mahony filter state.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Ahrs {
@@ -21,6 +24,8 @@ pub struct Ahrs {
     /// Ring of the latest estimates, newest at `history_head`.
     history: [Quat; HISTORY_LEN],
     history_head: usize,
+    /// Updates since the last mocap orientation (saturating).
+    updates_since_mocap: u16,
     /// Integral correction (minus the gyro bias estimate) [rad/s].
     pub bias_correction_rad_s: Vec3,
     /// `true` once a mocap orientation or an accelerometer sample has set the attitude.
@@ -33,6 +38,7 @@ impl Default for Ahrs {
             world_from_body: Quat::IDENTITY,
             history: [Quat::IDENTITY; HISTORY_LEN],
             history_head: 0,
+            updates_since_mocap: u16::MAX,
             bias_correction_rad_s: Vec3::ZERO,
             initialised: false,
         }
@@ -81,12 +87,17 @@ impl Ahrs {
         dt_s: f32,
     ) {
         let mocap = mocap.and_then(|q| {
-            if q.is_finite() {
-                q.try_normalize()
+            if q.is_finite() && q.norm_squared() > 1e-6 {
+                Some(q.renormalize())
             } else {
                 None
             }
         });
+        self.updates_since_mocap = if mocap.is_some() {
+            0
+        } else {
+            self.updates_since_mocap.saturating_add(1)
+        };
         if !self.initialised {
             if let Some(q) = mocap {
                 self.world_from_body = q;
@@ -109,7 +120,10 @@ impl Ahrs {
             0.81 * GRAVITY_M_S2 * GRAVITY_M_S2,
             1.21 * GRAVITY_M_S2 * GRAVITY_M_S2,
         );
-        if a2 > lo && a2 < hi {
+        // While mocap orientations arrive they dominate the accelerometer (which on a multirotor
+        // mostly reads the thrust direction): its correction is used only once poses are late.
+        let mocap_stale = self.updates_since_mocap > ACCEL_AFTER_UPDATES;
+        if mocap_stale && a2 > lo && a2 < hi {
             let up_measured = accel_m_s2 / libm::sqrtf(a2);
             // World z in the body frame: the third row of the rotation matrix.
             let Quat { w, x, y, z } = self.world_from_body;

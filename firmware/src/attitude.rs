@@ -87,9 +87,10 @@ impl AttitudeController {
         gains: &AttitudeGains,
         dt_s: f32,
     ) -> Vec3 {
-        let q_di = q_di.renormalize();
-        let q_bi = q_bi.renormalize();
-        let omega = omega_rad_s.finite_or_zero();
+        // The firmware hands in unit quaternions (the AHRS and `desired_attitude` keep them
+        // unit) and a sanitised gyro; garbage here still cannot escape: a non-finite torque is
+        // zeroed below and the pre-filter state is re-seeded when it stops being finite.
+        let omega = omega_rad_s;
         // Pre-filter.
         let e_f = error_vector(q_di.conjugate() * self.q_df);
         self.omega_dot_df = if gains.critically_damped {
@@ -104,6 +105,10 @@ impl AttitudeController {
         let ang_acc = -(omega - self.omega_df).mul_elem(gains.kd) - e.mul_elem(gains.kp)
             + self.omega_dot_df * gains.ff_accel;
         let tau = gains.inertia.mul_elem(ang_acc) - self.d_hat;
+        if !self.q_df.is_finite() || !self.omega_df.is_finite() {
+            self.q_df = q_bi.normalize_or_identity();
+            self.omega_df = Vec3::ZERO;
+        }
         tau.finite_or_zero()
     }
 
@@ -116,16 +121,16 @@ impl AttitudeController {
         gains: &AttitudeGains,
         dt_s: f32,
     ) {
-        let omega = omega_rad_s.finite_or_zero();
+        let omega = omega_rad_s;
         let j_omega = gains.inertia.mul_elem(omega);
         let k = gains.do_gain;
         let d_hat = self.z + j_omega * k;
-        self.z +=
-            (-(j_omega.cross(omega)) - applied_torque_nm.finite_or_zero() - d_hat) * (k * dt_s);
-        let d = (self.z + j_omega * k).clamp_abs(Vec3::splat(gains.do_limit_nm));
-        self.d_hat = if d.is_finite() { d } else { Vec3::ZERO };
-        if !self.z.is_finite() {
+        self.z += (-(j_omega.cross(omega)) - applied_torque_nm - d_hat) * (k * dt_s);
+        if self.z.is_finite() {
+            self.d_hat = (self.z + j_omega * k).clamp_abs(Vec3::splat(gains.do_limit_nm));
+        } else {
             self.z = Vec3::ZERO;
+            self.d_hat = Vec3::ZERO;
         }
     }
 }

@@ -160,7 +160,8 @@ pub struct Firmware {
     has_pose: bool,
     battery_v: f32,
     current_a: f32,
-    low_battery_ticks: u32,
+    low_battery_steps: u32,
+    last_current_a: f32,
     battery_low_reported: bool,
     // Force observer inputs accumulated over one position period.
     sum_specific_force_world: Vec3,
@@ -235,7 +236,8 @@ impl Firmware {
             has_pose: false,
             battery_v: PowerSample::default().battery_v,
             current_a: 0.0,
-            low_battery_ticks: 0,
+            low_battery_steps: 0,
+            last_current_a: 0.0,
             battery_low_reported: false,
             sum_specific_force_world: Vec3::ZERO,
             sum_thrust_world_n: Vec3::ZERO,
@@ -576,20 +578,28 @@ impl Firmware {
         self.motors
     }
 
+    /// Every tick: the battery voltage the PWM compensation uses (it sags with the current).
     fn update_power(&mut self, power: PowerSample) {
         if power.battery_v.is_finite() && (1.0..6.0).contains(&power.battery_v) {
             self.battery_v += (power.battery_v - self.battery_v) * 0.3;
         }
-        if power.current_a.is_finite() && (-1.0..30.0).contains(&power.current_a) {
-            self.current_a += (power.current_a - self.current_a) * 0.02;
+        self.last_current_a = power.current_a;
+    }
+
+    /// At 100 Hz: the current and the low-battery check on the sag-compensated voltage.
+    fn check_battery(&mut self) {
+        let current = self.last_current_a;
+        if current.is_finite() && (-1.0..30.0).contains(&current) {
+            self.current_a += (current - self.current_a) * 0.1;
         }
         let resting_v = self.battery_v + self.current_a * self.params.battery_r_ohm;
         if resting_v < self.params.battery_low_v {
-            self.low_battery_ticks = self.low_battery_ticks.saturating_add(1);
+            self.low_battery_steps = self.low_battery_steps.saturating_add(1);
         } else {
-            self.low_battery_ticks = 0;
+            self.low_battery_steps = 0;
         }
-        if self.low_battery_ticks > ATTITUDE_HZ && !self.battery_low_reported {
+        // One second below the threshold.
+        if self.low_battery_steps > POSITION_HZ && !self.battery_low_reported {
             self.battery_low_reported = true;
             self.emit(EventKind::BatteryLow);
         }
@@ -597,6 +607,7 @@ impl Firmware {
 
     /// The 100 Hz loop.
     fn position_step(&mut self) {
+        self.check_battery();
         let p = self.params;
         let gains = self.derived.position;
         if self.sum_count > 0 {

@@ -146,10 +146,11 @@ param_table! {
 
 impl Params {
     /// The paper's law and gains exactly as printed (same as `default()`), with the literal
-    /// reading of the attitude pre-filter. In this project's simulator it does not hover: the
-    /// pre-filter's slow pole (≈ −1 rad/s) and the lightly damped attitude loop (`K_d = 5`
-    /// against `K_p = 64`, ζ ≈ 0.31) together with the Λ = 30 measurement filter's lag leave the
-    /// position loop without phase margin (see ARCHITECTURE.md, "The paper's gains").
+    /// reading of the attitude pre-filter. In this project's simulator it hovers in a ±0.1 m
+    /// limit cycle and loses control under any manoeuvre: the pre-filter's slow pole (≈ −1
+    /// rad/s), the lightly damped attitude loop (`K_d = 5` against `K_p = 64`, ζ ≈ 0.31) and the
+    /// Λ = 30 measurement filter's lag leave the position loop almost no phase margin (see
+    /// ARCHITECTURE.md, "The paper's gains").
     pub fn published() -> Self {
         Self::default()
     }

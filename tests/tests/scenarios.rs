@@ -152,21 +152,37 @@ fn the_papers_law_hovers_without_a_tilt() {
 }
 
 #[test]
-fn the_published_gains_do_not_hover_in_this_model() {
+fn the_published_gains_limit_cycle_in_hover_and_lose_control_when_pushed() {
     // A finding, kept as a test so that it is re-checked: the gains exactly as printed, with the
-    // literal pre-filter reading, lose the hover (see ARCHITECTURE.md). If a model change makes
-    // them fly, this fails and the docs must be updated.
-    let r = scenario::run(
+    // literal pre-filter reading, hover in a ±0.1 m limit cycle (RMSE near the paper's own
+    // 0.129 m) and lose control under any manoeuvre or push (see ARCHITECTURE.md). If a model
+    // change makes them fly well, this fails and the docs must be updated.
+    let published = |name| {
+        scenario::run(
+            name,
+            &ScenarioConfig {
+                params: Some(swarmdeck_firmware::Params::published()),
+                ..ScenarioConfig::default()
+            },
+        )
+    };
+    let paper = scenario::run(
         ScenarioName::Hover,
         &ScenarioConfig {
-            params: Some(swarmdeck_firmware::Params::published()),
+            controller: Controller::Paper,
             ..ScenarioConfig::default()
         },
     );
+    let hover = published(ScenarioName::Hover);
+    let pushed = published(ScenarioName::Collision);
+    let all = describe(&[paper.clone(), hover.clone(), pushed.clone()]);
     assert!(
-        r.rmse_m > 0.1 || r.max_tilt_deg > 20.0,
-        "{}",
-        describe(&[r])
+        hover.rmse_m > 0.05 && hover.rmse_m > 3.0 * paper.rmse_m,
+        "limit cycle:\n{all}"
+    );
+    assert!(
+        pushed.max_tilt_deg > 45.0,
+        "loses control when pushed:\n{all}"
     );
 }
 
