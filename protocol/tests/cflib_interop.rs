@@ -25,6 +25,10 @@ const CFLIB_VERSION: &str = "0.1.34";
 
 /// What we encode for each of the script's calls (same arguments, converted as cflib's API
 /// documents: cflib's pitch is negated on the wire, HL yaw `None` = use current yaw, ...).
+#[expect(
+    clippy::approx_constant,
+    reason = "3.14 is the argument the cflib vector uses"
+)]
 fn ours() -> BTreeMap<&'static str, Vec<u8>> {
     let q45 = [0.0, 0.0, 0.382_683_43, 0.923_879_5];
     let sp = |s| Uplink::Setpoint(s);

@@ -51,6 +51,10 @@ fn down(name: &'static str, p: Downlink, bytes: &str) -> (&'static str, Case, Ve
 
 /// Every packet type, with the bytes on the wire (header with link bits 0b11 first). Where a
 /// vector has a cflib counterpart its bytes were taken from `cflib_vectors.jsonl`.
+#[expect(
+    clippy::approx_constant,
+    reason = "3.14 is the argument the cflib vector uses"
+)]
 pub fn cases() -> Vec<(&'static str, Case, Vec<u8>)> {
     let name = |g, n| TocName::new(g, n).unwrap();
     vec![
@@ -525,7 +529,7 @@ pub fn cases() -> Vec<(&'static str, Case, Vec<u8>)> {
         up(
             "link_sink",
             Uplink::LinkSink(b(&[0xAA; 30])),
-            &format!("fe {}", "aa".repeat(30)).leak(),
+            format!("fe {}", "aa".repeat(30)).leak(),
         ),
         down(
             "link_echo_reply",
