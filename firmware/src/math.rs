@@ -8,6 +8,7 @@ use core::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
 /// A 3-vector of `f32`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+
 pub struct Vec3 {
     /// x component.
     pub x: f32,
