@@ -39,6 +39,8 @@ const EVENT_CAPACITY: usize = 16;
 const TAKEOFF_TOLERANCE_M: f32 = 0.05;
 /// Manual thrust at zero for this long means the pilot put the drone down [s].
 const MANUAL_ZERO_S: f32 = 0.5;
+/// Gain of the failsafe descent's climb-rate loop [1/s].
+const FAILSAFE_RATE_GAIN: f32 = 2.0;
 /// The landing ramp stops this far below where it started [m].
 const LAND_RAMP_DEPTH_M: f32 = 3.0;
 
@@ -192,7 +194,10 @@ pub struct Firmware {
     stream_watch: StreamWatch,
     manual_unlocked: bool,
     manual_zero_ticks: u32,
-    failsafe_thrust_n: f32,
+    /// Dead-reckoned climb rate during the failsafe descent [m/s].
+    failsafe_vz_m_s: f32,
+    /// Mean world-frame specific force over the last position period [m/s²].
+    mean_specific_force_world: Vec3,
     // Outputs.
     motors: MotorOutput,
     /// The raw setpoint of the last position step (after the collision offset) [m].
@@ -262,7 +267,8 @@ impl Firmware {
             stream_watch: StreamWatch::Off,
             manual_unlocked: false,
             manual_zero_ticks: 0,
-            failsafe_thrust_n: 0.0,
+            failsafe_vz_m_s: 0.0,
+            mean_specific_force_world: Vec3::ZERO,
             motors: MotorOutput::default(),
             setpoint_raw_m: Vec3::ZERO,
             events: [None; EVENT_CAPACITY],
@@ -614,7 +620,11 @@ impl Firmware {
             let n = self.sum_count as f32;
             if self.state.motors_enabled() {
                 let mut gains = gains;
-                if self.state == FlightState::Landing && p.land_fdo_z > 0.0 {
+                let landing = matches!(
+                    self.state,
+                    FlightState::Landing | FlightState::FailsafeDescent
+                );
+                if landing && p.land_fdo_z > 0.0 {
                     gains.fdo.z = p.land_fdo_z;
                 }
                 self.position.observe_force(
@@ -624,6 +634,7 @@ impl Firmware {
                     DT_POS_S,
                 );
             }
+            self.mean_specific_force_world = self.sum_specific_force_world / n;
             self.sum_specific_force_world = Vec3::ZERO;
             self.sum_thrust_world_n = Vec3::ZERO;
             self.sum_count = 0;
@@ -654,9 +665,8 @@ impl Firmware {
             }
         } else if !manual && self.pose_age_ticks > pose_timeout && self.fire(Trigger::PoseLost) {
             self.emit(EventKind::PoseLost);
-            let hover = self.position.mass_kg * GRAVITY_M_S2 - self.position.f_hat.z;
-            self.failsafe_thrust_n =
-                (hover * p.failsafe_thrust_ratio).clamp(0.0, p.pos_f_limit_z_n);
+            // Dead-reckon the climb rate from here on, starting from the filter's last one.
+            self.failsafe_vz_m_s = self.position.measurement.rate.z;
         }
 
         // Setpoint watchdog (streamed setpoints and manual input).
@@ -694,10 +704,19 @@ impl Firmware {
         }
     }
 
+    /// Poses lost: level, and descend at the landing speed with the climb rate dead-reckoned
+    /// from the accelerometer (`v̇_z = (R a)_z − g`), until the force estimate feels the ground.
+    /// On the ground the dead-reckoned rate stops at zero, so the loop keeps lowering the thrust
+    /// and the supporting force (hence `f̂_e,z`) grows until the landing is detected.
     fn failsafe_step(&mut self) {
         let p = self.params;
+        self.failsafe_vz_m_s += (self.mean_specific_force_world.z - GRAVITY_M_S2) * DT_POS_S;
+        self.failsafe_vz_m_s = finite_or(self.failsafe_vz_m_s, 0.0).clamp(-5.0, 5.0);
+        let m = self.position.mass_kg;
+        let accel = FAILSAFE_RATE_GAIN * (-p.land_speed_m_s - self.failsafe_vz_m_s);
+        let thrust = m * (GRAVITY_M_S2 + accel) - self.position.f_hat.z;
         self.attitude_desired = Quat::from_yaw(self.yaw_rad);
-        self.thrust_n = self.failsafe_thrust_n;
+        self.thrust_n = finite_or(thrust, 0.0).clamp(0.0, p.pos_f_limit_z_n);
         self.position.force = Vec3::Z * self.thrust_n;
         if landing_detected(self.position.f_hat, p.land_force_n)
             && self.fire(Trigger::LandingDetected)

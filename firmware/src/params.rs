@@ -138,7 +138,6 @@ param_table! {
     setpoint_warn_s: "sm.wdtWarn" ["s"] (0.05, 10.0) = 0.5, "No streamed setpoint for this long: hold position (stock: 500 ms).";
     setpoint_land_s: "sm.wdtLand" ["s"] (0.1, 30.0) = 2.0, "No streamed setpoint for this long: land (stock cuts at 2000 ms).";
     pose_timeout_s: "sm.poseTimeout" ["s"] (0.02, 5.0) = 0.2, "No mocap pose for this long: failsafe descent.";
-    failsafe_thrust_ratio: "sm.failsafeThrust" ["-"] (0.5, 1.0) = 0.92, "Thrust of the blind descent as a fraction of the hover thrust.";
     failsafe_cut_s: "sm.failsafeCut" ["s"] (0.5, 30.0) = 6.0, "Blind descent longest duration before the motors are cut.";
     battery_low_v: "pm.lowV" ["V"] (2.5, 4.2) = 3.2, "Low-battery threshold on the sag-compensated voltage (stock: 3.2 V).";
     battery_r_ohm: "pm.rInt" ["Ω"] (0.0, 1.0) = 0.12, "Battery internal resistance used to compensate sag with the measured current.";

@@ -182,6 +182,8 @@ pub(crate) struct Drone {
     in_dropout: bool,
     pub fw: Firmware,
     pub motor_override: Option<[u16; 4]>,
+    /// Every mocap frame of this drone is lost (a test hook: covered markers).
+    pub mocap_occluded: bool,
     pub last_input: TickInput,
     pub events: Vec<(u64, Event)>,
     pub island: u32,
@@ -369,6 +371,7 @@ impl Drone {
             in_dropout: false,
             fw: Firmware::new(spawn.params),
             motor_override: None,
+            mocap_occluded: false,
             last_input: TickInput::default(),
             events: Vec::new(),
             island: NO_ISLAND,
@@ -398,6 +401,9 @@ impl Drone {
     }
 
     fn mocap_sample(&mut self, env: &Env, step: u64) {
+        if self.mocap_occluded {
+            return;
+        }
         // Gilbert–Elliott occlusion: two states, a frame is lost while in the bad state.
         if self.in_dropout || env.dropout_enter > 0.0 {
             let u: f32 = self.rng.random();

@@ -246,6 +246,16 @@ impl World {
         Ok(())
     }
 
+    /// Hides drone `drone` from the motion-capture system (`true`: every frame is lost, as when
+    /// its markers are covered) or shows it again. Frames already in flight are still delivered.
+    pub fn set_mocap_occluded(&mut self, drone: usize, occluded: bool) -> Result<(), ConfigError> {
+        self.drones
+            .get_mut(drone)
+            .ok_or(ConfigError::NoSuchDrone(drone))?
+            .mocap_occluded = occluded;
+        Ok(())
+    }
+
     /// Sets the constant wind force on every drone [N], world frame.
     pub fn set_wind(&mut self, force_n: Vec3) -> Result<(), ConfigError> {
         for c in force_n.to_array() {

@@ -221,3 +221,48 @@ fn calibration_quaternion_maps_a_rotated_marker_body() {
         "and the heading is off"
     );
 }
+
+#[test]
+fn losing_the_poses_levels_out_and_lands_blind() {
+    let mut w = airborne(1.0);
+    let _ = events(&mut w);
+    w.set_mocap_occluded(0, true).unwrap();
+    w.run_for(0.5);
+    let e = events(&mut w);
+    assert!(e.iter().any(|(_, k)| *k == EventKind::PoseLost), "{e:?}");
+    assert_eq!(state(&w), FlightState::FailsafeDescent);
+    let tilt = w.ground_truth(0).unwrap().world_from_body.z_axis().z.acos();
+    assert!(tilt < 0.1, "levelled: {tilt}");
+    w.run_for(6.0);
+    let e = events(&mut w);
+    assert!(
+        e.iter().any(|(_, k)| *k == EventKind::LandingDetected),
+        "felt the ground: {e:?}"
+    );
+    let t = w.ground_truth(0).unwrap();
+    assert!(t.floor_contact && t.motor_pwm == [0; 4]);
+    assert!(
+        t.position_m.x.hypot(t.position_m.y) < 0.5,
+        "came down near where it was: {:?}",
+        t.position_m
+    );
+}
+
+#[test]
+fn poses_back_during_the_blind_descent_land_under_position_control() {
+    let mut w = airborne(1.0);
+    w.set_mocap_occluded(0, true).unwrap();
+    w.run_for(0.5);
+    w.set_mocap_occluded(0, false).unwrap();
+    w.run_for(0.2);
+    let e = events(&mut w);
+    assert!(
+        e.iter().any(|(_, k)| *k == EventKind::PoseRecovered),
+        "{e:?}"
+    );
+    assert_eq!(state(&w), FlightState::Landing);
+    w.run_for(6.0);
+    assert_eq!(state(&w), FlightState::Landed);
+    let p = w.ground_truth(0).unwrap().position_m;
+    assert!(p.x.hypot(p.y) < 0.1, "{p:?}");
+}
