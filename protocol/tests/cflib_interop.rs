@@ -459,9 +459,6 @@ fn workspace_target() -> PathBuf {
 
 /// The venv's Python with cflib installed, creating the venv if needed; or why not.
 fn cflib_python() -> Result<PathBuf, String> {
-    if let Some(p) = std::env::var_os("SWARMDECK_CFLIB_PYTHON") {
-        return Ok(PathBuf::from(p));
-    }
     let venv = workspace_target().join("pyenv");
     let python = venv.join("bin/python");
     let has_cflib = |py: &Path| {
@@ -475,6 +472,14 @@ fn cflib_python() -> Result<PathBuf, String> {
             .status()
             .is_ok_and(|s| s.success())
     };
+    if let Some(p) = std::env::var_os("SWARMDECK_CFLIB_PYTHON") {
+        let p = PathBuf::from(p);
+        return if has_cflib(&p) {
+            Ok(p)
+        } else {
+            Err(format!("{} has no cflib {CFLIB_VERSION}", p.display()))
+        };
+    }
     if python.exists() && has_cflib(&python) {
         return Ok(python);
     }
