@@ -22,6 +22,12 @@ pub struct SimBenchResult {
     pub drone_seconds_per_s: f64,
     /// Wall-clock time of the timed part [s].
     pub wall_s: f64,
+    /// Worker threads in force.
+    pub threads: usize,
+    /// How it ran, for the side-by-side table (e.g. `"1 thread"`).
+    pub mode: String,
+    /// What runs per drone, for the side-by-side table.
+    pub control: &'static str,
 }
 
 /// A world of `n_drones` resting on a 1 m grid, each commanded to take off to 0.6 m.
@@ -31,7 +37,10 @@ pub struct SimBenchResult {
 pub fn hover_world(n_drones: usize, threads: usize) -> Option<World> {
     let side = (n_drones as f64).sqrt().ceil().max(1.0) as usize;
     let spawns: Vec<DroneSpawn> = (0..n_drones)
-        .map(|i| DroneSpawn::on_ground((i % side) as f32, (i / side) as f32))
+        .map(|i| {
+            DroneSpawn::on_ground((i % side) as f32, (i / side) as f32)
+                .with_params(swarmdeck_firmware::Params::full())
+        })
         .collect();
     let mut world = World::new(WorldConfig::default(), &spawns).ok()?;
     world.set_threads(threads);
@@ -47,17 +56,22 @@ pub fn hover_world(n_drones: usize, threads: usize) -> Option<World> {
 /// run 1 s untimed, then `secs` simulated seconds timed, on `threads` threads (0 = all cores).
 pub fn run_hover_bench(n_drones: usize, threads: usize, secs: f64) -> SimBenchResult {
     let physics_hz = WorldConfig::default().physics_hz;
-    let empty = SimBenchResult {
+    let mut empty = SimBenchResult {
         peer: "swarmdeck",
         n_drones,
         physics_hz,
         drone_steps_per_s: 0.0,
         drone_seconds_per_s: 0.0,
         wall_s: 0.0,
+        threads: 0,
+        mode: String::new(),
+        control: "full firmware: AHRS+attitude @500 Hz, position+observers @100 Hz, mocap @250 Hz",
     };
     let Some(mut world) = hover_world(n_drones, threads) else {
         return empty;
     };
+    empty.threads = world.threads();
+    empty.mode = format!("{} thread{}", empty.threads, if empty.threads == 1 { "" } else { "s" });
     world.run_for(1.0);
     let steps = if secs.is_finite() && secs > 0.0 {
         (secs * f64::from(physics_hz)).round() as u64
