@@ -27,7 +27,8 @@ const USAGE: &str = "\
 usage: cargo xtask <command>
 
 commands:
-  test               everything CI checks (fmt, clippy, firmware build, tests, benches compile)
+  test               everything CI checks (fmt, clippy, firmware build, cflib venv, tests,
+                     a 60 s fuzz run of the CRTP decoder, benches compile)
   run [-- ARGS]      build the swarmdeck binary (release) and run it with ARGS
   bench-peers [OUT]  build release, then run ../shared/bench/peers/bench_peers.sh with our
                      simulator in the same run (OUT defaults to out/bench-peers.jsonl;
@@ -128,8 +129,26 @@ fn test_steps() -> Vec<Step> {
             ]),
         },
         Step {
+            name: "python venv with cflib",
+            action: Action::Func(ensure_cflib_venv),
+        },
+        Step {
             name: "tests",
             action: Action::Cargo(&["test", "--workspace"]),
+        },
+        Step {
+            name: "fuzz the CRTP decoder (60 s)",
+            action: Action::Cargo(&[
+                "run",
+                "--release",
+                "--quiet",
+                "-p",
+                "swarmdeck-protocol",
+                "--example",
+                "fuzz_decode",
+                "--",
+                "60",
+            ]),
         },
         Step {
             name: "benches compile",
@@ -209,6 +228,51 @@ fn ensure_targets() -> Result<()> {
         }
         Err(err) => Err(err),
     }
+}
+
+/// The stock Crazyflie Python client, the interop peer of the protocol tests.
+const CFLIB_SPEC: &str = "cflib==0.1.34";
+
+/// Makes `target/pyenv` a Python venv with cflib (from PyPI), unless it already is one. The
+/// protocol tests find it there (or through `SWARMDECK_CFLIB_PYTHON`).
+fn ensure_cflib_venv() -> Result<()> {
+    let venv = target_dir().join("pyenv");
+    let python = venv.join("bin/python");
+    let has_cflib = |python: &Path| {
+        Command::new(python)
+            .args(["-c", "import cflib"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success())
+    };
+    if has_cflib(&python) {
+        eprintln!("{} already has cflib", venv.display());
+        return Ok(());
+    }
+    let system_python =
+        which("python3").context("python3 is needed for the cflib interop tests")?;
+    run_status(
+        Command::new(&system_python)
+            .arg("-m")
+            .arg("venv")
+            .arg(&venv),
+    )
+    .context("creating the Python venv (Debian: apt-get install python3-venv)")?;
+    run_status(Command::new(venv.join("bin/pip")).args([
+        "install",
+        "--quiet",
+        "--disable-pip-version-check",
+        CFLIB_SPEC,
+    ]))
+    .with_context(|| format!("pip install {CFLIB_SPEC}"))?;
+    if !has_cflib(&python) {
+        bail!(
+            "{CFLIB_SPEC} installed but `import cflib` fails in {}",
+            venv.display()
+        );
+    }
+    Ok(())
 }
 
 // ---------------------------------------------------------------------------------------------
