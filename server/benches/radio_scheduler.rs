@@ -1,0 +1,2 @@
+//! Placeholder: the radio scheduler benchmark.
+fn main() {}
