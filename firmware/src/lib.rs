@@ -17,6 +17,7 @@
 pub mod ahrs;
 pub mod allocation;
 pub mod attitude;
+pub mod crtp;
 pub mod detect;
 pub mod filters;
 mod flight;

@@ -1,0 +1,749 @@
+//! The log service (port 5): a static table of variables read from [`Telemetry`], and up to
+//! 16 blocks that send them at a period.
+//!
+//! Each variable has a storage type (in the TOC) and is sent as the type the client asked for
+//! (the low nibble of the request's type byte), converted as the stock firmware does: integers
+//! are truncated to the narrower width (C casts), floats go to integers by a saturating cast
+//! (NaN → 0; the stock's C cast is undefined there), to `FP16` by IEEE rounding.
+
+use swarmdeck_protocol::log::{LOG_MAX_VALUE_BYTES, LogTocEntry, LogVariable};
+use swarmdeck_protocol::{LOG_FLAG_CORE, LogType, TocCrc, TocName, f32_to_f16_bits};
+
+use crate::types::Telemetry;
+
+/// Most log blocks at once (`LOG_MAX_BLOCKS`).
+pub const LOG_MAX_BLOCKS: usize = 16;
+/// Most variables over all blocks (`LOG_MAX_OPS`).
+pub const LOG_MAX_OPS: usize = 128;
+/// Most variables in one block (each takes at least one of the 26 value bytes).
+const BLOCK_MAX_VARS: usize = LOG_MAX_VALUE_BYTES;
+
+/// Errno codes the log service answers with (newlib values, as the stock firmware).
+pub(crate) mod errno {
+    pub(crate) const ENOENT: u8 = 2;
+    pub(crate) const E2BIG: u8 = 7;
+    pub(crate) const ENOMEM: u8 = 12;
+    pub(crate) const EEXIST: u8 = 17;
+    pub(crate) const EINVAL: u8 = 22;
+}
+
+/// What a log variable reads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Var {
+    X,
+    Y,
+    Z,
+    Vx,
+    Vy,
+    Vz,
+    Roll,
+    Pitch,
+    Yaw,
+    Qx,
+    Qy,
+    Qz,
+    Qw,
+    Vbat,
+    VbatMv,
+    PmState,
+    Current,
+    SupervisorInfo,
+    MotorPwm(u8),
+    Fex,
+    Fey,
+    Fez,
+    Spx,
+    Spy,
+    Spz,
+    Pdx,
+    Pdy,
+    Pdz,
+    State,
+    MotorThrust(u8),
+    Thrust,
+    Mass,
+    PoseAge,
+}
+
+/// One row of the log TOC.
+#[derive(Clone, Copy, Debug)]
+pub struct LogTocDef {
+    /// The group (before the dot in `group.name`).
+    pub group: &'static str,
+    /// The name within the group.
+    pub name: &'static str,
+    /// The storage type.
+    pub ty: LogType,
+    /// One line: unit and meaning.
+    pub doc: &'static str,
+    pub(crate) var: Var,
+}
+
+const fn v(
+    group: &'static str,
+    name: &'static str,
+    ty: LogType,
+    var: Var,
+    doc: &'static str,
+) -> LogTocDef {
+    LogTocDef {
+        group,
+        name,
+        ty,
+        doc,
+        var,
+    }
+}
+
+use LogType::{F32, I8, U8, U16};
+
+/// The log TOC, in id order. `stateEstimate.*`, `pm.*`, `supervisor.info` and `motor.m*` carry
+/// the stock names and units; `swarmdeck.*` are this firmware's own.
+pub const LOG_TOC: &[LogTocDef] = &[
+    v(
+        "stateEstimate",
+        "x",
+        F32,
+        Var::X,
+        "Filtered position x [m] (mocap frame).",
+    ),
+    v(
+        "stateEstimate",
+        "y",
+        F32,
+        Var::Y,
+        "Filtered position y [m].",
+    ),
+    v(
+        "stateEstimate",
+        "z",
+        F32,
+        Var::Z,
+        "Filtered position z [m].",
+    ),
+    v(
+        "stateEstimate",
+        "vx",
+        F32,
+        Var::Vx,
+        "Filtered velocity x [m/s].",
+    ),
+    v(
+        "stateEstimate",
+        "vy",
+        F32,
+        Var::Vy,
+        "Filtered velocity y [m/s].",
+    ),
+    v(
+        "stateEstimate",
+        "vz",
+        F32,
+        Var::Vz,
+        "Filtered velocity z [m/s].",
+    ),
+    v("stateEstimate", "roll", F32, Var::Roll, "AHRS roll [deg]."),
+    v(
+        "stateEstimate",
+        "pitch",
+        F32,
+        Var::Pitch,
+        "AHRS pitch [deg], stock legacy sign: positive nose up.",
+    ),
+    v(
+        "stateEstimate",
+        "yaw",
+        F32,
+        Var::Yaw,
+        "AHRS yaw [deg], counter-clockwise from above.",
+    ),
+    v(
+        "stateEstimate",
+        "qx",
+        F32,
+        Var::Qx,
+        "AHRS attitude quaternion x.",
+    ),
+    v(
+        "stateEstimate",
+        "qy",
+        F32,
+        Var::Qy,
+        "AHRS attitude quaternion y.",
+    ),
+    v(
+        "stateEstimate",
+        "qz",
+        F32,
+        Var::Qz,
+        "AHRS attitude quaternion z.",
+    ),
+    v(
+        "stateEstimate",
+        "qw",
+        F32,
+        Var::Qw,
+        "AHRS attitude quaternion w.",
+    ),
+    v(
+        "pm",
+        "vbat",
+        F32,
+        Var::Vbat,
+        "Battery voltage [V] (filtered).",
+    ),
+    v("pm", "vbatMV", U16, Var::VbatMv, "Battery voltage [mV]."),
+    v(
+        "pm",
+        "state",
+        I8,
+        Var::PmState,
+        "0 on battery, 3 low power (sag-compensated voltage below pm.lowV).",
+    ),
+    v(
+        "pm",
+        "current",
+        F32,
+        Var::Current,
+        "Battery current [A] (filtered).",
+    ),
+    v(
+        "supervisor",
+        "info",
+        U16,
+        Var::SupervisorInfo,
+        "Supervisor bitfield, bit n-1 = query n (canBeArmed, isArmed, ...).",
+    ),
+    v(
+        "motor",
+        "m1",
+        U16,
+        Var::MotorPwm(0),
+        "Motor 1 PWM (front right).",
+    ),
+    v(
+        "motor",
+        "m2",
+        U16,
+        Var::MotorPwm(1),
+        "Motor 2 PWM (back right).",
+    ),
+    v(
+        "motor",
+        "m3",
+        U16,
+        Var::MotorPwm(2),
+        "Motor 3 PWM (back left).",
+    ),
+    v(
+        "motor",
+        "m4",
+        U16,
+        Var::MotorPwm(3),
+        "Motor 4 PWM (front left).",
+    ),
+    v(
+        "swarmdeck",
+        "fex",
+        F32,
+        Var::Fex,
+        "External-force estimate x [N].",
+    ),
+    v(
+        "swarmdeck",
+        "fey",
+        F32,
+        Var::Fey,
+        "External-force estimate y [N].",
+    ),
+    v(
+        "swarmdeck",
+        "fez",
+        F32,
+        Var::Fez,
+        "External-force estimate z [N].",
+    ),
+    v(
+        "swarmdeck",
+        "spx",
+        F32,
+        Var::Spx,
+        "Raw position setpoint x [m] (after the collision offset).",
+    ),
+    v(
+        "swarmdeck",
+        "spy",
+        F32,
+        Var::Spy,
+        "Raw position setpoint y [m].",
+    ),
+    v(
+        "swarmdeck",
+        "spz",
+        F32,
+        Var::Spz,
+        "Raw position setpoint z [m].",
+    ),
+    v(
+        "swarmdeck",
+        "pdx",
+        F32,
+        Var::Pdx,
+        "Filtered desired position x [m].",
+    ),
+    v(
+        "swarmdeck",
+        "pdy",
+        F32,
+        Var::Pdy,
+        "Filtered desired position y [m].",
+    ),
+    v(
+        "swarmdeck",
+        "pdz",
+        F32,
+        Var::Pdz,
+        "Filtered desired position z [m].",
+    ),
+    v(
+        "swarmdeck",
+        "state",
+        U8,
+        Var::State,
+        "Flight state: 0 idle, 1 taking off, 2 flying, 3 landing, 4 landed, 5 collision reaction, 6 failsafe descent, 7 emergency stop.",
+    ),
+    v(
+        "swarmdeck",
+        "m1",
+        F32,
+        Var::MotorThrust(0),
+        "Motor 1 thrust command [N].",
+    ),
+    v(
+        "swarmdeck",
+        "m2",
+        F32,
+        Var::MotorThrust(1),
+        "Motor 2 thrust command [N].",
+    ),
+    v(
+        "swarmdeck",
+        "m3",
+        F32,
+        Var::MotorThrust(2),
+        "Motor 3 thrust command [N].",
+    ),
+    v(
+        "swarmdeck",
+        "m4",
+        F32,
+        Var::MotorThrust(3),
+        "Motor 4 thrust command [N].",
+    ),
+    v(
+        "swarmdeck",
+        "thrust",
+        F32,
+        Var::Thrust,
+        "Collective thrust after allocation [N].",
+    ),
+    v(
+        "swarmdeck",
+        "mass",
+        F32,
+        Var::Mass,
+        "Effective mass the position loop uses [kg].",
+    ),
+    v(
+        "swarmdeck",
+        "poseAge",
+        U16,
+        Var::PoseAge,
+        "Ticks (2 ms) since the last mocap pose (saturates).",
+    ),
+];
+
+/// The TOC entry of variable `id` as the protocol crate types it.
+pub(crate) fn toc_entry(id: u16) -> Option<LogTocEntry> {
+    let d = LOG_TOC.get(usize::from(id))?;
+    let name = TocName::new(d.group, d.name).ok()?;
+    LogTocEntry::new(d.ty, LOG_FLAG_CORE, name).ok()
+}
+
+/// The CRC of the log TOC.
+pub(crate) fn toc_crc() -> u32 {
+    LOG_TOC
+        .iter()
+        .fold(TocCrc::new(), |c, d| {
+            c.entry(
+                LOG_FLAG_CORE | d.ty.code(),
+                d.group.as_bytes(),
+                d.name.as_bytes(),
+            )
+        })
+        .finish()
+}
+
+/// A value as stored (before conversion to the fetch type).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Stored {
+    Float(f32),
+    Int(i64),
+}
+
+/// What the variables read besides the telemetry snapshot.
+pub(crate) struct Context {
+    pub(crate) supervisor_info: u16,
+    pub(crate) low_battery: bool,
+}
+
+fn read(var: Var, t: &Telemetry, ctx: &Context) -> Stored {
+    use Stored::{Float, Int};
+    let deg = 180.0 / core::f32::consts::PI;
+    let q = t.world_from_body;
+    let euler = || q.to_euler_zyx();
+    match var {
+        Var::X => Float(t.position_m.x),
+        Var::Y => Float(t.position_m.y),
+        Var::Z => Float(t.position_m.z),
+        Var::Vx => Float(t.velocity_m_s.x),
+        Var::Vy => Float(t.velocity_m_s.y),
+        Var::Vz => Float(t.velocity_m_s.z),
+        Var::Roll => Float(euler().0 * deg),
+        // Stock: "legacy CF2 body coordinate system, where pitch is inverted".
+        Var::Pitch => Float(-euler().1 * deg),
+        Var::Yaw => Float(euler().2 * deg),
+        Var::Qx => Float(q.x),
+        Var::Qy => Float(q.y),
+        Var::Qz => Float(q.z),
+        Var::Qw => Float(q.w),
+        Var::Vbat => Float(t.battery_v),
+        Var::VbatMv => Float(t.battery_v * 1000.0),
+        Var::PmState => Int(if ctx.low_battery { 3 } else { 0 }),
+        Var::Current => Float(t.current_a),
+        Var::SupervisorInfo => Int(i64::from(ctx.supervisor_info)),
+        Var::MotorPwm(i) => Int(t
+            .motor_pwm
+            .get(usize::from(i))
+            .copied()
+            .map_or(0, i64::from)),
+        Var::Fex => Float(t.force_estimate_n.x),
+        Var::Fey => Float(t.force_estimate_n.y),
+        Var::Fez => Float(t.force_estimate_n.z),
+        Var::Spx => Float(t.setpoint_raw_m.x),
+        Var::Spy => Float(t.setpoint_raw_m.y),
+        Var::Spz => Float(t.setpoint_raw_m.z),
+        Var::Pdx => Float(t.position_desired_m.x),
+        Var::Pdy => Float(t.position_desired_m.y),
+        Var::Pdz => Float(t.position_desired_m.z),
+        Var::State => Int(i64::from(t.state as u8)),
+        Var::MotorThrust(i) => Float(t.motor_thrust_n.get(usize::from(i)).copied().unwrap_or(0.0)),
+        Var::Thrust => Float(t.thrust_n),
+        Var::Mass => Float(t.mass_estimate_kg),
+        Var::PoseAge => Int(i64::from(t.pose_age_ticks)),
+    }
+}
+
+/// Writes `value` (stored as `storage`) as `fetch` into `out`; returns the bytes written.
+fn convert(value: Stored, storage: LogType, fetch: LogType, out: &mut [u8]) -> usize {
+    // A float stored value read as an integer: the stock reads the float and casts.
+    let as_int = |v: Stored| -> i64 {
+        match v {
+            Stored::Int(i) => i,
+            // Saturating, NaN → 0.
+            Stored::Float(f) => i64::from(f as i32),
+        }
+    };
+    let as_float = |v: Stored| -> f32 {
+        match v {
+            Stored::Float(f) => f,
+            Stored::Int(i) => i as f32,
+        }
+    };
+    // Integer storage: the stored bytes are an integer of the storage width.
+    let value = match (value, storage) {
+        (Stored::Float(f), U8 | U16 | LogType::U32 | I8 | LogType::I16 | LogType::I32) => {
+            Stored::Int(i64::from(f as i32))
+        }
+        (v, _) => v,
+    };
+    let mut buf = [0u8; 4];
+    let bytes: &[u8] = match fetch {
+        U8 => {
+            buf[0] = as_int(value) as u8;
+            &buf[..1]
+        }
+        I8 => {
+            buf[0] = (as_int(value) as i8) as u8;
+            &buf[..1]
+        }
+        U16 => {
+            buf[..2].copy_from_slice(&(as_int(value) as u16).to_le_bytes());
+            &buf[..2]
+        }
+        LogType::I16 => {
+            buf[..2].copy_from_slice(&(as_int(value) as i16).to_le_bytes());
+            &buf[..2]
+        }
+        LogType::U32 => {
+            buf.copy_from_slice(&(as_int(value) as u32).to_le_bytes());
+            &buf
+        }
+        LogType::I32 => {
+            buf.copy_from_slice(&(as_int(value) as i32).to_le_bytes());
+            &buf
+        }
+        F32 => {
+            buf.copy_from_slice(&as_float(value).to_le_bytes());
+            &buf
+        }
+        LogType::Fp16 => {
+            buf[..2].copy_from_slice(&f32_to_f16_bits(as_float(value)).to_le_bytes());
+            &buf[..2]
+        }
+    };
+    match out.get_mut(..bytes.len()) {
+        Some(dst) => {
+            dst.copy_from_slice(bytes);
+            bytes.len()
+        }
+        None => 0,
+    }
+}
+
+/// One variable in a block: its TOC id and the type it is sent as.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+struct Op {
+    id: u16,
+    fetch: LogType,
+}
+
+/// A log block: its variables and, when started, its period and next due time.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Block {
+    pub(crate) id: u8,
+    ops: [Op; BLOCK_MAX_VARS],
+    n_ops: u8,
+    bytes: u8,
+    /// Period [ms]; `None` while stopped.
+    period_ms: Option<u32>,
+    /// Drone time of the next data packet [ms].
+    next_due_ms: u32,
+}
+
+impl Block {
+    fn ops(&self) -> &[Op] {
+        self.ops.get(..usize::from(self.n_ops)).unwrap_or(&[])
+    }
+
+    /// Writes the block's current values; returns how many bytes.
+    pub(crate) fn fill(&self, t: &Telemetry, ctx: &Context, out: &mut [u8]) -> usize {
+        let mut n = 0;
+        for op in self.ops() {
+            let Some(def) = LOG_TOC.get(usize::from(op.id)) else {
+                continue;
+            };
+            let value = read(def.var, t, ctx);
+            n += convert(value, def.ty, op.fetch, out.get_mut(n..).unwrap_or(&mut []));
+        }
+        n
+    }
+}
+
+/// The 16 block slots.
+#[derive(Clone, Debug)]
+pub(crate) struct Blocks {
+    slots: [Option<Block>; LOG_MAX_BLOCKS],
+}
+
+impl Blocks {
+    pub(crate) fn new() -> Self {
+        Self {
+            slots: [None; LOG_MAX_BLOCKS],
+        }
+    }
+
+    fn find(&self, id: u8) -> Option<usize> {
+        self.slots
+            .iter()
+            .position(|s| s.is_some_and(|b| b.id == id))
+    }
+
+    fn total_ops(&self) -> usize {
+        self.slots
+            .iter()
+            .flatten()
+            .map(|b| usize::from(b.n_ops))
+            .sum()
+    }
+
+    /// Checks `vars` could be added to `block` (given the ops used elsewhere); returns the
+    /// new block or an errno. Changes nothing.
+    fn with_vars(&self, mut block: Block, vars: &[LogVariable]) -> Result<Block, u8> {
+        if self.total_ops() + vars.len() > LOG_MAX_OPS {
+            return Err(errno::ENOMEM);
+        }
+        for var in vars {
+            if usize::from(var.id) >= LOG_TOC.len() {
+                return Err(errno::ENOENT);
+            }
+            let size = var.fetch_as.size();
+            if usize::from(block.bytes) + size > LOG_MAX_VALUE_BYTES {
+                return Err(errno::E2BIG);
+            }
+            let slot = block
+                .ops
+                .get_mut(usize::from(block.n_ops))
+                .ok_or(errno::E2BIG)?;
+            *slot = Op {
+                id: var.id,
+                fetch: var.fetch_as,
+            };
+            block.n_ops += 1;
+            block.bytes += size as u8;
+        }
+        Ok(block)
+    }
+
+    pub(crate) fn create(&mut self, id: u8, vars: &[LogVariable]) -> Result<(), u8> {
+        if self.find(id).is_some() {
+            return Err(errno::EEXIST);
+        }
+        let free = self
+            .slots
+            .iter()
+            .position(Option::is_none)
+            .ok_or(errno::ENOMEM)?;
+        let empty = Block {
+            id,
+            ops: [Op::default(); BLOCK_MAX_VARS],
+            n_ops: 0,
+            bytes: 0,
+            period_ms: None,
+            next_due_ms: 0,
+        };
+        let block = self.with_vars(empty, vars)?;
+        if let Some(s) = self.slots.get_mut(free) {
+            *s = Some(block);
+        }
+        Ok(())
+    }
+
+    pub(crate) fn append(&mut self, id: u8, vars: &[LogVariable]) -> Result<(), u8> {
+        let i = self.find(id).ok_or(errno::ENOENT)?;
+        let Some(Some(block)) = self.slots.get(i).copied() else {
+            return Err(errno::ENOENT);
+        };
+        let block = self.with_vars(block, vars)?;
+        if let Some(s) = self.slots.get_mut(i) {
+            *s = Some(block);
+        }
+        Ok(())
+    }
+
+    pub(crate) fn delete(&mut self, id: u8) -> Result<(), u8> {
+        let i = self.find(id).ok_or(errno::ENOENT)?;
+        if let Some(s) = self.slots.get_mut(i) {
+            *s = None;
+        }
+        Ok(())
+    }
+
+    pub(crate) fn start(&mut self, id: u8, period_ms: u32, now_ms: u32) -> Result<(), u8> {
+        if period_ms == 0 {
+            return Err(errno::EINVAL);
+        }
+        let i = self.find(id).ok_or(errno::ENOENT)?;
+        if let Some(Some(b)) = self.slots.get_mut(i) {
+            b.period_ms = Some(period_ms);
+            b.next_due_ms = now_ms.wrapping_add(period_ms);
+        }
+        Ok(())
+    }
+
+    pub(crate) fn stop(&mut self, id: u8) -> Result<(), u8> {
+        let i = self.find(id).ok_or(errno::ENOENT)?;
+        if let Some(Some(b)) = self.slots.get_mut(i) {
+            b.period_ms = None;
+        }
+        Ok(())
+    }
+
+    pub(crate) fn reset(&mut self) {
+        self.slots = [None; LOG_MAX_BLOCKS];
+    }
+
+    /// `true` when some started block is due at `now_ms`.
+    pub(crate) fn any_due(&self, now_ms: u32) -> bool {
+        self.slots
+            .iter()
+            .flatten()
+            .any(|b| b.period_ms.is_some() && due(b.next_due_ms, now_ms))
+    }
+
+    /// Calls `emit` for each block due at `now_ms` and schedules its next packet (at most one
+    /// packet per block per call: a period shorter than the tick sends once per tick).
+    pub(crate) fn for_each_due(&mut self, now_ms: u32, mut emit: impl FnMut(&Block)) {
+        for b in self.slots.iter_mut().flatten() {
+            let Some(period) = b.period_ms else {
+                continue;
+            };
+            if !due(b.next_due_ms, now_ms) {
+                continue;
+            }
+            emit(b);
+            b.next_due_ms = b.next_due_ms.wrapping_add(period);
+            if due(b.next_due_ms, now_ms) {
+                b.next_due_ms = now_ms.wrapping_add(period);
+            }
+        }
+    }
+}
+
+/// `due_ms` has come at `now_ms` (wrap-safe over half the u32 range).
+fn due(due_ms: u32, now_ms: u32) -> bool {
+    now_ms.wrapping_sub(due_ms) < u32::MAX / 2
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_toc_entry_fits_a_reply_and_names_are_unique() {
+        for (i, d) in LOG_TOC.iter().enumerate() {
+            assert!(toc_entry(i as u16).is_some(), "{}.{}", d.group, d.name);
+            for e in &LOG_TOC[..i] {
+                assert!(
+                    !(e.group == d.group && e.name == d.name),
+                    "duplicate {}.{}",
+                    d.group,
+                    d.name
+                );
+            }
+        }
+        assert!(toc_entry(LOG_TOC.len() as u16).is_none());
+    }
+
+    #[test]
+    fn conversions_follow_c_casts() {
+        let mut out = [0u8; 4];
+        assert_eq!(convert(Stored::Float(1.5), F32, U8, &mut out), 1);
+        assert_eq!(out[0], 1);
+        assert_eq!(convert(Stored::Int(300), U16, U8, &mut out), 1);
+        assert_eq!(out[0], 44);
+        assert_eq!(convert(Stored::Int(-1), I8, U16, &mut out), 2);
+        assert_eq!(&out[..2], &[0xFF, 0xFF]);
+        assert_eq!(convert(Stored::Float(1.0), F32, LogType::Fp16, &mut out), 2);
+        assert_eq!(&out[..2], &0x3C00u16.to_le_bytes());
+        assert_eq!(
+            convert(Stored::Float(f32::NAN), F32, LogType::I32, &mut out),
+            4
+        );
+        assert_eq!(out, [0; 4]);
+        assert_eq!(convert(Stored::Int(7), U8, F32, &mut out), 4);
+        assert_eq!(out, 7.0f32.to_le_bytes());
+        // Too little room: nothing written.
+        assert_eq!(convert(Stored::Int(7), U8, F32, &mut out[..2]), 0);
+    }
+}
