@@ -29,7 +29,7 @@ pub use uri::{
 
 /// A 5-byte radio (ESB) address, in the order of the URI's hex digits (the order sent to the
 /// Crazyradio). The drone's id in packed broadcasts is the last byte.
-#[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Default)]
 pub struct RadioAddress(pub [u8; 5]);
 
 impl RadioAddress {
