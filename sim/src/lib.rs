@@ -33,6 +33,9 @@
 //! - **Threads.** The broad phase (every 10 ms) groups drones that may touch into islands; each
 //!   island steps on one thread with per-step pair forces, all other drones independently, each
 //!   with its own RNG stream: results are bit-identical for any thread count.
+//! - **Radio.** [`radio::SimRadio`]: one Crazyradio's ESB medium (airtime, loss per direction,
+//!   retries, ack payloads as the only downlink, unacknowledged broadcast) over drones that
+//!   are reachable only through CRTP bytes ([`radio::RadioEndpoint`]).
 
 pub mod battery;
 pub mod bench;
@@ -42,6 +45,7 @@ pub mod constants;
 mod drone;
 pub mod motor;
 mod noise;
+pub mod radio;
 pub mod scenario;
 mod world;
 
