@@ -71,7 +71,11 @@ pub fn run_hover_bench(n_drones: usize, threads: usize, secs: f64) -> SimBenchRe
         return empty;
     };
     empty.threads = world.threads();
-    empty.mode = format!("{} thread{}", empty.threads, if empty.threads == 1 { "" } else { "s" });
+    empty.mode = format!(
+        "{} thread{}",
+        empty.threads,
+        if empty.threads == 1 { "" } else { "s" }
+    );
     world.run_for(1.0);
     let steps = if secs.is_finite() && secs > 0.0 {
         (secs * f64::from(physics_hz)).round() as u64
