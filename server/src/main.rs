@@ -1,8 +1,9 @@
 //! `swarmdeck`: the one binary of the project.
 //!
 //! Today it runs the paper's scenarios (`swarmdeck scenario NAME`) and the simulator benchmark
-//! (`swarmdeck bench sim`). The mission server and web console come later, as the default when no
-//! subcommand is given.
+//! (`swarmdeck bench sim`), and opens links (`swarmdeck --link URI`, repeatable) and reports
+//! on them. The mission server and web console come later, as the default when no subcommand
+//! is given.
 
 mod plot;
 
@@ -12,6 +13,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 use clap::{CommandFactory, Parser, Subcommand, ValueEnum};
+use swarmdeck_server::link::{AnyLink, Delivery, Link as _, LinkUri};
 use swarmdeck_sim::scenario::{self, Controller, ScenarioConfig, ScenarioName, ScenarioReport};
 
 /// Largest swarm a scenario may fly.
@@ -23,8 +25,12 @@ const MAX_MOCAP_TILT_DEG: f32 = 45.0;
 
 /// Swarmdeck: a mission console for Crazyflie-class nano quadrotor swarms.
 #[derive(Debug, Parser)]
-#[command(name = "swarmdeck", version, about, long_about = None)]
+#[command(name = "swarmdeck", version, about, long_about = None, args_conflicts_with_subcommands = true)]
 struct Cli {
+    /// Open a link and report on it (repeatable): radio://DONGLE/CHANNEL/RATE[/ADDRESS][?safelink=0],
+    /// radiobroadcast://DONGLE/CHANNEL/RATE or udp://IP:PORT. A missing Crazyradio is an error (exit 1).
+    #[arg(long = "link", value_name = "URI", value_parser = parse_link_uri)]
+    links: Vec<LinkUri>,
     #[command(subcommand)]
     command: Option<Command>,
 }
@@ -127,6 +133,7 @@ fn run(cli: Cli) -> Result<()> {
         Some(Command::Bench {
             bench: BenchCommand::Sim(args),
         }) => run_bench_sim(&args),
+        None if !cli.links.is_empty() => run_links(&cli.links),
         None => {
             // Hook: this will start the mission server and web console.
             Cli::command().print_help()?;
@@ -134,6 +141,49 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
     }
+}
+
+fn parse_link_uri(text: &str) -> Result<LinkUri, String> {
+    text.parse().map_err(|e| format!("{e}"))
+}
+
+/// Null polls sent to a radio link's drone to report whether it answers.
+const LINK_PROBE_POLLS: u32 = 10;
+
+/// Opens each link and reports it; the first that fails to open ends the run with its error.
+fn run_links(uris: &[LinkUri]) -> Result<()> {
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .context("starting the async runtime")?;
+    runtime.block_on(async {
+        let mut stdout = std::io::stdout().lock();
+        for uri in uris {
+            let mut link = AnyLink::open(uri).await.with_context(|| uri.to_string())?;
+            writeln!(stdout, "{uri}: open: {}", link.describe())?;
+            if let LinkUri::Radio(radio) = uri
+                && !radio.broadcast
+            {
+                let mut acked = 0;
+                for _ in 0..LINK_PROBE_POLLS {
+                    if let Delivery::Acked { .. } = link
+                        .poll(radio.address)
+                        .await
+                        .with_context(|| uri.to_string())?
+                    {
+                        acked += 1;
+                    }
+                }
+                writeln!(
+                    stdout,
+                    "{uri}: drone {}: {acked}/{LINK_PROBE_POLLS} polls acknowledged",
+                    radio.address
+                )?;
+            }
+        }
+        stdout.flush()?;
+        Ok(())
+    })
 }
 
 fn run_scenario(args: &ScenarioArgs) -> Result<()> {
@@ -345,6 +395,36 @@ mod tests {
 
     fn parse(args: &[&str]) -> Result<Cli, clap::Error> {
         Cli::try_parse_from(std::iter::once("swarmdeck").chain(args.iter().copied()))
+    }
+
+    #[test]
+    fn links_are_repeatable_and_checked_at_parse_time() {
+        let cli = parse(&[
+            "--link",
+            "radio://0/80/2M",
+            "--link",
+            "udp://127.0.0.1:19850",
+        ])
+        .unwrap();
+        assert_eq!(cli.links.len(), 2);
+        assert!(cli.command.is_none());
+        let err = parse(&["--link", "radio://0/200/2M"]).unwrap_err();
+        assert_eq!(err.exit_code(), 2);
+        assert!(err.to_string().contains("channel"), "{err}");
+        // Links are a top-level mode: not mixed with a subcommand.
+        assert!(parse(&["--link", "radio://0/80/2M", "scenario", "hover"]).is_err());
+    }
+
+    #[test]
+    fn a_missing_dongle_is_a_one_line_error() {
+        let uri: LinkUri = "radio://7/80/2M".parse().unwrap();
+        let err = run_links(&[uri]).unwrap_err();
+        let text = format!("{err:#}");
+        assert!(
+            text.starts_with("radio://7/80/2M/E7E7E7E7E7: no Crazyradio found"),
+            "{text}"
+        );
+        assert!(!text.contains('\n'));
     }
 
     #[test]
