@@ -393,6 +393,9 @@ enum Stored {
 
 /// What the variables read besides the telemetry snapshot.
 pub(crate) struct Context {
+    /// The position estimate: the filtered one in flight, the last pose on the ground (the
+    /// position filter only runs with the motors on).
+    pub(crate) position_m: crate::math::Vec3,
     pub(crate) supervisor_info: u16,
     pub(crate) low_battery: bool,
 }
@@ -403,9 +406,9 @@ fn read(var: Var, t: &Telemetry, ctx: &Context) -> Stored {
     let q = t.world_from_body;
     let euler = || q.to_euler_zyx();
     match var {
-        Var::X => Float(t.position_m.x),
-        Var::Y => Float(t.position_m.y),
-        Var::Z => Float(t.position_m.z),
+        Var::X => Float(ctx.position_m.x),
+        Var::Y => Float(ctx.position_m.y),
+        Var::Z => Float(ctx.position_m.z),
         Var::Vx => Float(t.velocity_m_s.x),
         Var::Vy => Float(t.velocity_m_s.y),
         Var::Vz => Float(t.velocity_m_s.z),

@@ -184,6 +184,8 @@ pub struct CrtpDrone {
     radio_id: u8,
     ticks: u32,
     pending_pose: Option<MocapPose>,
+    /// The position of the last pose handed to the firmware (its `pose_position_m`).
+    last_pose_m: Option<Vec3>,
     blocks: log::Blocks,
     queue: DownlinkQueue,
     group_mask: u8,
@@ -207,6 +209,7 @@ impl CrtpDrone {
             radio_id,
             ticks: 0,
             pending_pose: None,
+            last_pose_m: None,
             blocks: log::Blocks::new(),
             queue: DownlinkQueue::new(),
             group_mask: 0,
@@ -295,6 +298,9 @@ impl CrtpDrone {
     pub fn tick(&mut self, imu: ImuSample, power: PowerSample) -> MotorOutput {
         self.ticks = self.ticks.wrapping_add(1);
         let pose = self.pending_pose.take();
+        if let Some(p) = pose {
+            self.last_pose_m = Some(p.position_m);
+        }
         let out = self.fw.tick(&TickInput { imu, power, pose });
         if let Some(t) = self.estop_watchdog
             && self.ticks.wrapping_sub(t) * TICK_MS > EMERGENCY_STOP_WATCHDOG_MS
@@ -306,6 +312,7 @@ impl CrtpDrone {
             let t = self.fw.telemetry();
             let p = self.fw.params();
             let ctx = log::Context {
+                position_m: self.position_estimate(&t),
                 supervisor_info: self.supervisor_bits_of(&t),
                 low_battery: t.battery_v + t.current_a * p.battery_r_ohm < p.battery_low_v,
             };
@@ -507,6 +514,16 @@ impl CrtpDrone {
             .is_some_and(|t| self.ticks.wrapping_sub(t) < warn && self.fw.state().motors_enabled())
     }
 
+    /// Where the drone is: the filtered estimate with the motors on; on the ground (where
+    /// the position filter does not run) the last pose, as the firmware's take-off uses.
+    fn position_estimate(&self, t: &Telemetry) -> Vec3 {
+        if t.state.motors_enabled() {
+            t.position_m
+        } else {
+            self.last_pose_m.unwrap_or(t.position_m)
+        }
+    }
+
     fn pose_fresh(&self, t: &Telemetry) -> bool {
         u32::from(t.pose_age_ticks) <= Self::secs_to_ticks(self.fw.params().pose_timeout_s)
     }
@@ -653,7 +670,10 @@ impl CrtpDrone {
                 let dt = self.ticks.wrapping_sub(tick) as f32 / ATTITUDE_HZ as f32;
                 (p, dt.min(VELOCITY_MAX_DT_S))
             }
-            _ => (self.fw.telemetry().position_m, 0.0),
+            _ => {
+                let t = self.fw.telemetry();
+                (self.position_estimate(&t), 0.0)
+            }
         };
         p += v_world * dt;
         if let Some(z) = z_m {
@@ -831,7 +851,8 @@ impl CrtpDrone {
         let above = if relative {
             height_m
         } else {
-            height_m - self.fw.telemetry().position_m.z
+            let t = self.fw.telemetry();
+            height_m - self.position_estimate(&t).z
         };
         self.hl_command(Command::Takeoff { height_m: above }, HlGoal::Takeoff)
     }
