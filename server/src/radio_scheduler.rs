@@ -19,10 +19,14 @@
 //!   [`SchedulerConfig::telemetry_poll_hz`] per drone, sooner while a drone has more to say.
 //!   Any acked unicast counts as a poll.
 //!
-//! Arbitration: each class has a share of the airtime (commands, telemetry, and poses the
-//! rest). A class with work that has used less than its share (over a decaying 100 ms window)
-//! goes first, in the order commands, poses, telemetry; when no class under its share has
-//! work, any class with work goes (the radio never idles while there is something to send).
+//! Arbitration: each class has a reserved share of the airtime (commands, telemetry, and
+//! poses the rest), kept as a token bucket (refilled at the share, holding at most 10 ms of
+//! it, or one packet). A class with work and tokens for its next packet goes first, in the
+//! order commands, poses, telemetry, and pays with its tokens. When no class with work has
+//! tokens, the radio is not left idle: any class with work goes, in the same order, free of
+//! charge, except that a telemetry poll waits when it would make a pending pose miss its
+//! deadline (the drone's next mocap sample, from its sample interval). So telemetry gets its
+//! share and no more while poses need the radio, and everything it can get when they do not.
 //!
 //! Airtime: every transmission costs its modelled airtime ([`Airtime`]) divided by
 //! [`SchedulerConfig::budget_fraction`]; the scheduler issues nothing until the radio's
@@ -264,6 +268,8 @@ struct Pending {
 struct Drone {
     address: RadioAddress,
     pose: Option<MocapPose>,
+    /// Moving average of the interval between this drone's mocap samples [µs].
+    pose_period_us: Option<f64>,
     /// Capture time of the newest pose already sent (or dropped).
     pose_done_us: Option<u64>,
     /// Sequence number of the last pose packet that carried this drone (0 = never).
@@ -310,16 +316,16 @@ pub struct RadioScheduler {
     busy_until_us: u64,
     in_flight: Option<InFlight>,
     next_ticket: u64,
-    /// Decayed airtime per class [µs], and when it was last decayed.
-    usage_us: [f64; 3],
-    usage_at_us: u64,
+    /// Reserved airtime each class may still spend [µs], and when it was last refilled.
+    tokens_us: [f64; 3],
+    tokens_at_us: u64,
     command_cursor: usize,
     pose_seq: u64,
     metrics: RadioMetrics,
 }
 
-/// Time constant of the share accounting [µs].
-const USAGE_TAU_US: f64 = 100_000.0;
+/// Most reserved airtime a class can save up, as time at its share [µs].
+const TOKEN_WINDOW_US: f64 = 10_000.0;
 /// Window of the link-quality average [packets].
 const QUALITY_WINDOW: usize = 100;
 
@@ -357,8 +363,8 @@ impl RadioScheduler {
             busy_until_us: 0,
             in_flight: None,
             next_ticket: 0,
-            usage_us: [0.0; 3],
-            usage_at_us: 0,
+            tokens_us: [0.0; 3],
+            tokens_at_us: 0,
             command_cursor: 0,
             pose_seq: 0,
             metrics: RadioMetrics::default(),
@@ -386,6 +392,7 @@ impl RadioScheduler {
         self.drones.push(Drone {
             address,
             pose: None,
+            pose_period_us: None,
             pose_done_us: None,
             last_pose_seq: 0,
             setpoint: None,
@@ -458,6 +465,9 @@ impl RadioScheduler {
             if drone.has_pose_work() {
                 drone.metrics.poses_superseded += 1;
             }
+            let dt = (pose.captured_us - old.captured_us) as f64;
+            let avg = drone.pose_period_us.get_or_insert(dt);
+            *avg += 0.2 * (dt - *avg);
         }
         drone.pose = Some(pose);
         Ok(())
@@ -546,23 +556,34 @@ impl RadioScheduler {
         }
     }
 
-    fn decay_usage(&mut self, now_us: u64) {
-        let dt = now_us.saturating_sub(self.usage_at_us) as f64;
-        if dt > 0.0 {
-            let k = (-dt / USAGE_TAU_US).exp();
-            for u in &mut self.usage_us {
-                *u *= k;
-            }
-            self.usage_at_us = now_us;
+    fn cost_us(&self, airtime_us: u32) -> f64 {
+        f64::from(airtime_us) / self.config.budget_fraction
+    }
+
+    fn next_cost_us(&self, class: TrafficClass) -> f64 {
+        let a = &self.config.airtime;
+        self.cost_us(match class {
+            TrafficClass::Pose => a.broadcast_us,
+            TrafficClass::Command => a.unicast_us,
+            TrafficClass::Telemetry => a.poll_us,
+        })
+    }
+
+    fn refill_tokens(&mut self, now_us: u64) {
+        let dt = now_us.saturating_sub(self.tokens_at_us) as f64;
+        self.tokens_at_us = self.tokens_at_us.max(now_us);
+        for class in CLASSES {
+            let share = self.share(class);
+            let cap = (share * TOKEN_WINDOW_US).max(self.next_cost_us(class));
+            let t = &mut self.tokens_us[class_index(class)];
+            *t = (*t + share * dt).min(cap);
         }
     }
 
     /// Accounts `airtime_us` of `class` starting at `from_us` (the issue time, or for retries
     /// the end of the first attempt: the radio's modelled time is extended, not restarted).
-    fn charge(&mut self, class: TrafficClass, airtime_us: u32, from_us: u64, now_us: u64) {
-        let cost = f64::from(airtime_us) / self.config.budget_fraction;
-        self.decay_usage(now_us);
-        self.usage_us[class_index(class)] += cost;
+    fn charge(&mut self, class: TrafficClass, airtime_us: u32, from_us: u64) {
+        let cost = self.cost_us(airtime_us);
         self.metrics.airtime_us[class_index(class)] += u64::from(airtime_us);
         self.busy_until_us = self.busy_until_us.max(from_us) + cost.ceil() as u64;
     }
@@ -588,25 +609,59 @@ impl RadioScheduler {
             return None;
         }
         self.drop_stale(now_us);
-        self.decay_usage(now_us);
-        let total: f64 = self.usage_us.iter().sum();
+        self.refill_tokens(now_us);
         let with_work: Vec<TrafficClass> = CLASSES
             .into_iter()
             .filter(|&c| self.has_work(c, now_us))
             .collect();
-        let class = with_work
+        let reserved = with_work
             .iter()
             .copied()
-            .find(|&c| self.usage_us[class_index(c)] <= self.share(c) * total + 1e-9)
-            .or_else(|| with_work.first().copied())?;
+            .find(|&c| self.tokens_us[class_index(c)] >= self.next_cost_us(c) - 1e-6);
+        let class = match reserved {
+            Some(c) => {
+                self.tokens_us[class_index(c)] -= self.next_cost_us(c);
+                c
+            }
+            None => {
+                let poses_urgent = self.poses_urgent(now_us);
+                with_work
+                    .iter()
+                    .copied()
+                    .find(|&c| !(poses_urgent && c == TrafficClass::Telemetry))?
+            }
+        };
         let tx = match class {
             TrafficClass::Pose => self.pose_packet(now_us),
             TrafficClass::Command => self.command_packet(now_us),
             TrafficClass::Telemetry => self.poll_packet(now_us),
         }?;
         self.metrics.packets[class_index(class)] += 1;
-        self.charge(class, tx.airtime_us, now_us, now_us);
+        self.charge(class, tx.airtime_us, now_us);
         Some(tx)
+    }
+
+    /// True when one poll now would make a pending pose miss its deadline: the moment the
+    /// drone's next mocap sample is due and replaces it (from the drone's sample interval).
+    fn poses_urgent(&self, now_us: u64) -> bool {
+        let mut pending = 0usize;
+        let mut deadline = f64::INFINITY;
+        for d in &self.drones {
+            if d.has_pose_work()
+                && let (Some(p), Some(period)) = (d.pose, d.pose_period_us)
+            {
+                pending += 1;
+                deadline = deadline.min(p.captured_us as f64 + period);
+            }
+        }
+        if pending == 0 {
+            return false;
+        }
+        let fraction = self.config.budget_fraction;
+        let packets = pending.div_ceil(self.config.pose_encoding.per_packet()) as f64;
+        let poses_us = packets * f64::from(self.config.airtime.broadcast_us) / fraction;
+        let poll_us = f64::from(self.config.airtime.poll_us) / fraction;
+        deadline - now_us as f64 - poses_us < poll_us
     }
 
     fn ticket(&mut self) -> u64 {
@@ -793,7 +848,7 @@ impl RadioScheduler {
         };
         if retries > 0 {
             let extra = u32::from(retries) * self.config.airtime.retry_us;
-            self.charge(flight.class, extra, flight.issued_us, now_us);
+            self.charge(flight.class, extra, flight.issued_us);
         }
         let max_attempts = self.config.command_max_attempts;
         let d = &mut self.drones[i];
