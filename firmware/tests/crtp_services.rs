@@ -27,8 +27,8 @@ use swarmdeck_protocol::supervisor::{
     VersionRequest,
 };
 use swarmdeck_protocol::{
-    BoundedVec, Downlink, LOG_FLAG_CORE, LogType, LogValue, PARAM_FLAG_CORE, PARAM_FLAG_READ_ONLY,
-    ParamType, ParamValue, TocCrc, TocName, compress_quat,
+    BoundedVec, Downlink, LogType, LogValue, PARAM_FLAG_CORE, PARAM_FLAG_READ_ONLY, ParamType,
+    ParamValue, TocCrc, TocName, compress_quat,
 };
 
 fn bv<const N: usize>(b: &[u8]) -> BoundedVec<u8, N> {
@@ -131,11 +131,8 @@ fn log_toc_info_and_items() {
     let crc = LOG_TOC
         .iter()
         .fold(TocCrc::new(), |c, e| {
-            c.entry(
-                LOG_FLAG_CORE | e.ty.code(),
-                e.group.as_bytes(),
-                e.name.as_bytes(),
-            )
+            // No flags: cflib does not mask the log type byte.
+            c.entry(e.ty.code(), e.group.as_bytes(), e.name.as_bytes())
         })
         .finish();
     assert_eq!(
@@ -158,8 +155,7 @@ fn log_toc_info_and_items() {
         ("swarmdeck", "m4", LogType::F32),
     ] {
         let id = log_id(group, name);
-        let entry =
-            LogTocEntry::new(ty, LOG_FLAG_CORE, TocName::new(group, name).unwrap()).unwrap();
+        let entry = LogTocEntry::new(ty, 0, TocName::new(group, name).unwrap()).unwrap();
         assert_eq!(
             ask(&mut d, &up(U::LogToc(TocRequest::GetItem { id }))),
             down(Downlink::LogToc(LogTocReply::Item { id, entry })),

@@ -7,7 +7,7 @@
 //! (NaN → 0; the stock's C cast is undefined there), to `FP16` by IEEE rounding.
 
 use swarmdeck_protocol::log::{LOG_MAX_VALUE_BYTES, LogTocEntry, LogVariable};
-use swarmdeck_protocol::{LOG_FLAG_CORE, LogType, TocCrc, TocName, f32_to_f16_bits};
+use swarmdeck_protocol::{LogType, TocCrc, TocName, f32_to_f16_bits};
 
 use crate::types::Telemetry;
 
@@ -363,11 +363,15 @@ pub const LOG_TOC: &[LogTocDef] = &[
     ),
 ];
 
+/// Flags in the log TOC type byte: none. The stock Python client (cflib 0.1.34) looks the
+/// whole byte up as a type code, so a `LOG_CORE` (0x20) bit would make it fail the TOC download.
+const TOC_FLAGS: u8 = 0;
+
 /// The TOC entry of variable `id` as the protocol crate types it.
 pub(crate) fn toc_entry(id: u16) -> Option<LogTocEntry> {
     let d = LOG_TOC.get(usize::from(id))?;
     let name = TocName::new(d.group, d.name).ok()?;
-    LogTocEntry::new(d.ty, LOG_FLAG_CORE, name).ok()
+    LogTocEntry::new(d.ty, TOC_FLAGS, name).ok()
 }
 
 /// The CRC of the log TOC.
@@ -376,7 +380,7 @@ pub(crate) fn toc_crc() -> u32 {
         .iter()
         .fold(TocCrc::new(), |c, d| {
             c.entry(
-                LOG_FLAG_CORE | d.ty.code(),
+                TOC_FLAGS | d.ty.code(),
                 d.group.as_bytes(),
                 d.name.as_bytes(),
             )

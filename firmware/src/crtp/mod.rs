@@ -258,6 +258,12 @@ impl CrtpDrone {
         self.ticks.wrapping_mul(TICK_MS)
     }
 
+    /// The pose received by radio since the previous tick: what the next [`CrtpDrone::tick`]
+    /// hands to the firmware.
+    pub fn pending_pose(&self) -> Option<MocapPose> {
+        self.pending_pose
+    }
+
     /// Packets waiting in the downlink queue.
     pub fn downlink_len(&self) -> usize {
         self.queue.len()
@@ -296,8 +302,22 @@ impl CrtpDrone {
     /// One 500 Hz tick: IMU and power from the board; the pose is whatever arrived by radio
     /// since the previous tick. Then the emergency-stop watchdog and the log blocks due.
     pub fn tick(&mut self, imu: ImuSample, power: PowerSample) -> MotorOutput {
+        self.tick_with_pose(imu, power, None)
+    }
+
+    /// [`CrtpDrone::tick`] with a pose that came another way than CRTP (a simulator's
+    /// directly wired motion capture): `pose` is handed to the firmware on this tick; when it
+    /// is `None`, the pose received by radio since the previous tick (if any) is. A radio pose
+    /// pending alongside a direct one is dropped.
+    pub fn tick_with_pose(
+        &mut self,
+        imu: ImuSample,
+        power: PowerSample,
+        pose: Option<MocapPose>,
+    ) -> MotorOutput {
         self.ticks = self.ticks.wrapping_add(1);
-        let pose = self.pending_pose.take();
+        let radio = self.pending_pose.take();
+        let pose = pose.or(radio);
         if let Some(p) = pose {
             self.last_pose_m = Some(p.position_m);
         }
