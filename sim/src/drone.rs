@@ -15,8 +15,11 @@ use crate::{BoxObstacle, MassModel};
 use rand::Rng;
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
+use swarmdeck_firmware::crtp::CrtpDrone;
 use swarmdeck_firmware::math::{Quat, Vec3};
-use swarmdeck_firmware::{Event, Firmware, ImuSample, MocapPose, PowerSample, TickInput};
+use swarmdeck_firmware::{Event, ImuSample, MocapPose, PowerSample, TickInput};
+use swarmdeck_protocol::Uplink;
+use swarmdeck_protocol::localization::Localization;
 
 /// Everything the drones share, read-only during a step: precomputed constants of the config.
 #[derive(Clone, Debug)]
@@ -44,6 +47,9 @@ pub(crate) struct Env {
     pub wind_force_n: Vec3,
     pub boxes: Vec<BoxObstacle>,
     pub zig: Ziggurat,
+    /// Mocap poses reach the firmware as CRTP ext-pose packets (bytes through
+    /// [`CrtpDrone::receive`]) instead of directly.
+    pub mocap_over_crtp: bool,
 }
 
 impl Env {
@@ -87,6 +93,7 @@ impl Env {
             wind_force_n: c.wind_force_n,
             boxes: c.boxes.clone(),
             zig: Ziggurat::new(),
+            mocap_over_crtp: false,
         }
     }
 }
@@ -180,7 +187,10 @@ pub(crate) struct Drone {
     mocap_head: u8,
     mocap_len: u8,
     in_dropout: bool,
-    pub fw: Firmware,
+    /// The firmware and its CRTP services.
+    pub crtp: CrtpDrone,
+    /// Mocap poses refused by the firmware's CRTP side (mocap over CRTP only).
+    pub mocap_refused: u32,
     pub motor_override: Option<[u16; 4]>,
     /// Every mocap frame of this drone is lost (a test hook: covered markers).
     pub mocap_occluded: bool,
@@ -369,7 +379,9 @@ impl Drone {
             mocap_head: 0,
             mocap_len: 0,
             in_dropout: false,
-            fw: Firmware::new(spawn.params),
+            // The radio id (packed poses) is the index's low byte.
+            crtp: CrtpDrone::new(spawn.params, index as u8),
+            mocap_refused: 0,
             motor_override: None,
             mocap_occluded: false,
             last_input: TickInput::default(),
@@ -459,6 +471,22 @@ impl Drone {
         self.mocap_len += 1;
     }
 
+    /// The ground station's part: one mocap pose as an ext-pose packet, in bytes, to the
+    /// drone's CRTP side.
+    #[inline(never)]
+    fn send_pose_over_crtp(&mut self, pose: MocapPose) {
+        let q = pose.mocap_from_marker;
+        let packet = Uplink::Localization(Localization::ExtPose {
+            pos_m: pose.position_m.to_array(),
+            quat_xyzw: [q.x, q.y, q.z, q.w],
+        })
+        .encode();
+        let (bytes, len) = packet.to_bytes();
+        if self.crtp.receive(bytes.get(..len).unwrap_or(&[])).is_err() {
+            self.mocap_refused = self.mocap_refused.saturating_add(1);
+        }
+    }
+
     fn firmware_tick(&mut self, env: &Env, step: u64) {
         let cap = MOCAP_QUEUE_CAPACITY as u8;
         let mut pose = None;
@@ -467,7 +495,11 @@ impl Drone {
             if slot.deliver_step > step {
                 break;
             }
-            pose = Some(slot.pose);
+            if env.mocap_over_crtp {
+                self.send_pose_over_crtp(slot.pose);
+            } else {
+                pose = Some(slot.pose);
+            }
             self.mocap_head = (self.mocap_head + 1) % cap;
             self.mocap_len -= 1;
         }
@@ -492,9 +524,21 @@ impl Drone {
             battery_v: self.battery.loaded_v + v_noise,
             current_a: self.battery.current_a + i_noise,
         };
-        let input = TickInput { imu, power, pose };
-        let out = self.fw.tick(&input);
-        while let Some(e) = self.fw.pop_event() {
+        // Over CRTP the firmware gets what the CRTP side received since the previous tick
+        // (the mocap's packets, and any a client sent).
+        let fed = if env.mocap_over_crtp {
+            self.crtp.pending_pose()
+        } else {
+            pose
+        };
+        let out = self.crtp.tick_with_pose(imu, power, pose);
+        let input = TickInput {
+            imu,
+            power,
+            pose: fed,
+        };
+        let fw = self.crtp.firmware_mut();
+        while let Some(e) = fw.pop_event() {
             self.events.push((step, e));
         }
         self.pwm = self.motor_override.unwrap_or(out.pwm);

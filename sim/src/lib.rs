@@ -36,6 +36,11 @@
 //! - **Radio.** [`radio::SimRadio`]: one Crazyradio's ESB medium (airtime, loss per direction,
 //!   retries, ack payloads as the only downlink, unacknowledged broadcast) over drones that
 //!   are reachable only through CRTP bytes ([`radio::RadioEndpoint`]).
+//! - **CRTP.** Each drone's firmware sits inside its CRTP services
+//!   ([`swarmdeck_firmware::crtp::CrtpDrone`]): [`World::crtp_receive`] and
+//!   [`World::crtp_pop_downlink`] carry packet bytes in and out. With [`MocapLink::Crtp`] the
+//!   simulated mocap plays the ground station and sends each pose as an ext-pose packet;
+//!   the default, [`MocapLink::Direct`], hands poses to the firmware directly.
 
 pub mod battery;
 pub mod bench;
@@ -53,4 +58,4 @@ pub use config::{
     BatteryConfig, BoxObstacle, ConfigError, DroneSpawn, ImuConfig, MassModel, MocapConfig,
     MotorConfig, WorldConfig, rest_height_m,
 };
-pub use world::{GroundTruth, Push, World};
+pub use world::{CrtpReceiveError, GroundTruth, MocapLink, Push, World};

@@ -11,8 +11,10 @@ use crate::config::{ConfigError, DroneSpawn, FIRMWARE_HZ, WorldConfig, check};
 use crate::constants::DRONE_RADIUS_M;
 use crate::drone::{Drone, Env, NO_ISLAND, PushProfile, StepPlan, pair_force, run_solo};
 use rayon::prelude::*;
+use swarmdeck_firmware::crtp::{CrtpDrone, CrtpError};
 use swarmdeck_firmware::math::{Quat, Vec3};
 use swarmdeck_firmware::{Command, CommandError, Event, Firmware, TickInput};
+use swarmdeck_protocol::RawPacket;
 
 /// The drone–drone broad phase (and so the islands) is refreshed every this many firmware ticks
 /// (every 10 ms at 500 Hz); threads meet only then.
@@ -72,6 +74,31 @@ pub struct GroundTruth {
     pub state_of_charge: f32,
     /// Mass [kg].
     pub mass_kg: f32,
+}
+
+/// How the simulated motion-capture system's poses reach the drones.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum MocapLink {
+    /// Handed to each firmware's tick directly (headless runs, scenarios; the default).
+    #[default]
+    Direct,
+    /// Sent as a ground station would: each pose, when it arrives (after the mocap's latency,
+    /// noise and dropouts), is encoded as a CRTP ext-pose packet (localization port, position
+    /// and quaternion as floats) and its bytes are handed to the drone's CRTP side, which feeds
+    /// the firmware on its next tick.
+    Crtp,
+}
+
+/// Why [`World::crtp_receive`] refused a packet.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum CrtpReceiveError {
+    /// No drone with this index.
+    #[error("no drone {0}")]
+    NoSuchDrone(usize),
+    /// The drone's CRTP side refused the packet (malformed, or a refused command); nothing
+    /// changed on the drone.
+    #[error("packet refused: {0:?}")]
+    Refused(CrtpError),
 }
 
 /// The simulated world.
@@ -189,18 +216,69 @@ impl World {
         self.drones
             .get_mut(drone)
             .ok_or(CommandError::OutOfRange)?
-            .fw
+            .crtp
+            .firmware_mut()
             .command(command)
     }
 
     /// Drone `i`'s firmware.
     pub fn firmware(&self, i: usize) -> Option<&Firmware> {
-        self.drones.get(i).map(|d| &d.fw)
+        self.drones.get(i).map(|d| d.crtp.firmware())
     }
 
     /// Drone `i`'s firmware, mutable (to set parameters from host code).
     pub fn firmware_mut(&mut self, i: usize) -> Option<&mut Firmware> {
-        self.drones.get_mut(i).map(|d| &mut d.fw)
+        self.drones.get_mut(i).map(|d| d.crtp.firmware_mut())
+    }
+
+    /// Drone `i`'s CRTP side (the services a Crazyflie answers, around its firmware). Its
+    /// radio id (for packed poses) is the low byte of `i`.
+    pub fn crtp(&self, i: usize) -> Option<&CrtpDrone> {
+        self.drones.get(i).map(|d| &d.crtp)
+    }
+
+    /// Drone `i`'s CRTP side, mutable. Tick it only by stepping the world.
+    pub fn crtp_mut(&mut self, i: usize) -> Option<&mut CrtpDrone> {
+        self.drones.get_mut(i).map(|d| &mut d.crtp)
+    }
+
+    /// How mocap poses reach the drones.
+    pub fn mocap_link(&self) -> MocapLink {
+        if self.env.mocap_over_crtp {
+            MocapLink::Crtp
+        } else {
+            MocapLink::Direct
+        }
+    }
+
+    /// Sets how mocap poses reach the drones, from the next firmware tick on. Poses already
+    /// sampled and in flight are delivered the new way.
+    pub fn set_mocap_link(&mut self, link: MocapLink) {
+        self.env.mocap_over_crtp = link == MocapLink::Crtp;
+    }
+
+    /// Mocap poses drone `drone`'s CRTP side refused ([`MocapLink::Crtp`] only; a pose 1 km
+    /// or more from the origin, say).
+    pub fn mocap_refused(&self, drone: usize) -> Option<u32> {
+        self.drones.get(drone).map(|d| d.mocap_refused)
+    }
+
+    /// One uplink CRTP packet (header byte and payload, as on the wire) for drone `drone`,
+    /// as if it arrived by radio now. Malformed or refused → an error, and nothing changes on
+    /// the drone (some refusals still queue the answer a Crazyflie sends).
+    pub fn crtp_receive(&mut self, drone: usize, bytes: &[u8]) -> Result<(), CrtpReceiveError> {
+        self.drones
+            .get_mut(drone)
+            .ok_or(CrtpReceiveError::NoSuchDrone(drone))?
+            .crtp
+            .receive(bytes)
+            .map_err(CrtpReceiveError::Refused)
+    }
+
+    /// The next downlink CRTP packet drone `drone` has queued (replies, log data, console
+    /// text), oldest first; `None` when there is none or no such drone.
+    pub fn crtp_pop_downlink(&mut self, drone: usize) -> Option<RawPacket> {
+        self.drones.get_mut(drone)?.crtp.pop_downlink()
     }
 
     /// The input drone `i`'s firmware got on its latest tick (diagnostics, tests).

@@ -561,13 +561,22 @@ impl Block {
 #[derive(Clone, Debug)]
 pub(crate) struct Blocks {
     slots: [Option<Block>; LOG_MAX_BLOCKS],
+    /// Some block is started: kept by every change of a period, so that a tick with no block
+    /// running reads one flag instead of all 16 slots (they span many cache lines, and the
+    /// simulator ticks thousands of drones).
+    any_started: bool,
 }
 
 impl Blocks {
     pub(crate) fn new() -> Self {
         Self {
             slots: [None; LOG_MAX_BLOCKS],
+            any_started: false,
         }
+    }
+
+    fn refresh_started(&mut self) {
+        self.any_started = self.slots.iter().flatten().any(|b| b.period_ms.is_some());
     }
 
     fn find(&self, id: u8) -> Option<usize> {
@@ -653,6 +662,7 @@ impl Blocks {
         if let Some(s) = self.slots.get_mut(i) {
             *s = None;
         }
+        self.refresh_started();
         Ok(())
     }
 
@@ -665,6 +675,7 @@ impl Blocks {
             b.period_ms = Some(period_ms);
             b.next_due_ms = now_ms.wrapping_add(period_ms);
         }
+        self.refresh_started();
         Ok(())
     }
 
@@ -673,19 +684,23 @@ impl Blocks {
         if let Some(Some(b)) = self.slots.get_mut(i) {
             b.period_ms = None;
         }
+        self.refresh_started();
         Ok(())
     }
 
     pub(crate) fn reset(&mut self) {
         self.slots = [None; LOG_MAX_BLOCKS];
+        self.any_started = false;
     }
 
     /// `true` when some started block is due at `now_ms`.
     pub(crate) fn any_due(&self, now_ms: u32) -> bool {
-        self.slots
-            .iter()
-            .flatten()
-            .any(|b| b.period_ms.is_some() && due(b.next_due_ms, now_ms))
+        self.any_started
+            && self
+                .slots
+                .iter()
+                .flatten()
+                .any(|b| b.period_ms.is_some() && due(b.next_due_ms, now_ms))
     }
 
     /// Calls `emit` for each block due at `now_ms` and schedules its next packet (at most one
