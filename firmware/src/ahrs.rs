@@ -112,7 +112,8 @@ impl Ahrs {
                 self.initialised = true;
             }
         }
-        let gyro = gyro_rad_s.finite_or_zero();
+        // A non-finite gyro makes a non-finite step, which resets to the identity below.
+        let gyro = gyro_rad_s;
         let mut error = Vec3::ZERO;
         // Gate on |a| within 10 % of g, compared squared (no square root outside the gate).
         let a2 = accel_m_s2.norm_squared();

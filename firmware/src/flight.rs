@@ -541,7 +541,8 @@ impl Firmware {
         let mut pose_q = None;
         match input.pose {
             Some(pose)
-                if pose.position_m.is_finite() && pose.position_m.norm() < POSITION_LIMIT_M =>
+                if pose.position_m.is_finite()
+                    && pose.position_m.norm_squared() < POSITION_LIMIT_M * POSITION_LIMIT_M =>
             {
                 let q = pose.mocap_from_marker;
                 if q.is_finite() && q.norm_squared() > 1e-6 {

@@ -92,14 +92,21 @@ impl Vec3 {
     pub fn is_finite(self) -> bool {
         self.x.is_finite() && self.y.is_finite() && self.z.is_finite()
     }
-    /// Component-wise clamp to `[-limit, limit]`.
+    /// Component-wise clamp to `[-limit, limit]` (NaN components stay NaN).
     #[inline]
     pub fn clamp_abs(self, limit: Self) -> Self {
-        // min/max rather than `clamp`: no range assertion in the hot loop (NaN limits propagate).
+        // Plain comparisons (one `minss`/`maxss` each) rather than `clamp` (a range assertion)
+        // or `min`/`max` (IEEE NaN handling): a NaN component stays NaN, for the caller's
+        // finiteness check to catch.
+        #[inline]
+        fn one(v: f32, l: f32) -> f32 {
+            let v = if v > l { l } else { v };
+            if v < -l { -l } else { v }
+        }
         Self::new(
-            self.x.min(limit.x).max(-limit.x),
-            self.y.min(limit.y).max(-limit.y),
-            self.z.min(limit.z).max(-limit.z),
+            one(self.x, limit.x),
+            one(self.y, limit.y),
+            one(self.z, limit.z),
         )
     }
     /// Scales the vector down so that its norm is at most `max_norm`.

@@ -52,7 +52,7 @@ pub fn pwm_commands(thrust_n: [f32; 4], battery_v: f32, ref_v: f32) -> [u16; 4] 
     let one = |t: f32| {
         let p = pwm_at_ref_from_thrust(t) * ratio;
         // `as` saturates and maps NaN to 0.
-        p.clamp(0.0, 65535.0) as u16
+        p as u16
     };
     [
         one(thrust_n[0]),

@@ -171,6 +171,9 @@ impl PositionController {
         let e_v = v_hat - sp.rate;
         if integrate {
             self.integral = (self.integral + e_p * dt_s).clamp_abs(Vec3::splat(gains.i_limit_m_s));
+            if !self.integral.is_finite() {
+                self.integral = Vec3::ZERO;
+            }
         }
         let acc = sp.accel
             - gains.kd.mul_elem(e_v)
