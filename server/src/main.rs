@@ -194,7 +194,7 @@ fn run_scenario(args: &ScenarioArgs) -> Result<()> {
         controller: args.controller.into(),
         ..ScenarioConfig::default()
     };
-    let report = scenario::run(args.name, &config);
+    let report = scenario::run(args.name, &config).context("the scenario's configuration")?;
     if args.json {
         let json = serde_json::to_string(&report).context("serialising the report")?;
         let mut stdout = std::io::stdout().lock();

@@ -2,6 +2,11 @@
 
 use swarmdeck_sim::scenario::{self, Controller, ScenarioConfig, ScenarioName, ScenarioReport};
 
+/// Runs one scenario whose configuration the test built, failing the test if it is refused.
+pub fn fly(name: ScenarioName, config: &ScenarioConfig) -> ScenarioReport {
+    scenario::run(name, config).unwrap_or_else(|e| panic!("{name:?} refused {config:?}: {e}"))
+}
+
 /// Runs `name` with `controller` for each seed, `drones` drones each, default noise and mass
 /// spread, and returns the reports.
 pub fn run_seeds(
@@ -13,7 +18,7 @@ pub fn run_seeds(
     seeds
         .iter()
         .map(|&seed| {
-            scenario::run(
+            fly(
                 name,
                 &ScenarioConfig {
                     seed,

@@ -1,7 +1,7 @@
 //! Prints the scores behind the scenario thresholds as a markdown table for BENCHMARKS.md:
 //! `cargo test --release -p swarmdeck-tests --test margins -- --ignored --nocapture`.
 
-use swarmdeck_sim::scenario::{self, Controller, ScenarioConfig, ScenarioName, ScenarioReport};
+use swarmdeck_sim::scenario::{Controller, ScenarioConfig, ScenarioName, ScenarioReport};
 
 fn worst(reports: &[ScenarioReport], f: impl Fn(&ScenarioReport) -> Option<f64>) -> String {
     let v: Vec<f64> = reports.iter().filter_map(f).collect();
@@ -33,7 +33,7 @@ fn print_margins() {
             let reports: Vec<ScenarioReport> = seeds
                 .iter()
                 .map(|&seed| {
-                    scenario::run(
+                    swarmdeck_tests::fly(
                         name,
                         &ScenarioConfig {
                             seed,

@@ -1,7 +1,7 @@
 //! The paper's four experiments (plus hover), flown headless with default sensor noise,
 //! latency and a mass spread, against the thresholds of the flight-core issue.
 
-use swarmdeck_sim::scenario::{self, Controller, ScenarioConfig, ScenarioName};
+use swarmdeck_sim::scenario::{Controller, ScenarioConfig, ScenarioName};
 use swarmdeck_tests::{describe, run_seeds};
 
 const SEEDS: [u64; 10] = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10];
@@ -115,7 +115,7 @@ fn pushes_are_detected_and_quiet_hover_raises_no_event() {
 #[test]
 fn tilted_mocap_frame_offsets_the_paper_law_and_not_the_full_one() {
     let tilted = |controller| {
-        scenario::run(
+        swarmdeck_tests::fly(
             ScenarioName::Hover,
             &ScenarioConfig {
                 seed: 7,
@@ -158,7 +158,7 @@ fn the_published_gains_limit_cycle_in_hover_and_lose_control_when_pushed() {
     // 0.129 m) and lose control under any manoeuvre or push (see ARCHITECTURE.md). If a model
     // change makes them fly well, this fails and the docs must be updated.
     let published = |name| {
-        scenario::run(
+        swarmdeck_tests::fly(
             name,
             &ScenarioConfig {
                 params: Some(swarmdeck_firmware::Params::published()),
@@ -166,7 +166,7 @@ fn the_published_gains_limit_cycle_in_hover_and_lose_control_when_pushed() {
             },
         )
     };
-    let paper = scenario::run(
+    let paper = swarmdeck_tests::fly(
         ScenarioName::Hover,
         &ScenarioConfig {
             controller: Controller::Paper,
@@ -189,7 +189,7 @@ fn the_published_gains_limit_cycle_in_hover_and_lose_control_when_pushed() {
 #[test]
 fn same_seed_same_flight_other_seed_other_flight() {
     let run = |seed| {
-        scenario::run(
+        swarmdeck_tests::fly(
             ScenarioName::Hover,
             &ScenarioConfig {
                 seed,
@@ -210,7 +210,7 @@ fn results_do_not_depend_on_the_physics_step_beyond_1_khz() {
     // far less than the thresholds they are held to.
     for name in [ScenarioName::Hover, ScenarioName::Step] {
         let at = |physics_hz| {
-            scenario::run(
+            swarmdeck_tests::fly(
                 name,
                 &ScenarioConfig {
                     seed: 3,
@@ -230,5 +230,30 @@ fn results_do_not_depend_on_the_physics_step_beyond_1_khz() {
         if let (Some(o1), Some(o4)) = (r1.max_overshoot_m, r4.max_overshoot_m) {
             assert!((o1 - o4).abs() < 0.01, "{name:?} overshoot {o1} vs {o4}");
         }
+    }
+}
+
+#[test]
+fn a_refused_configuration_is_an_error_not_a_silent_default() {
+    use swarmdeck_sim::scenario;
+    for bad in [
+        ScenarioConfig {
+            physics_hz: 1234,
+            ..ScenarioConfig::default()
+        },
+        ScenarioConfig {
+            drones: 0,
+            ..ScenarioConfig::default()
+        },
+        ScenarioConfig {
+            mocap_tilt_deg: f32::NAN,
+            ..ScenarioConfig::default()
+        },
+        ScenarioConfig {
+            mocap_tilt_deg: 120.0,
+            ..ScenarioConfig::default()
+        },
+    ] {
+        assert!(scenario::run(ScenarioName::Hover, &bad).is_err(), "{bad:?}");
     }
 }

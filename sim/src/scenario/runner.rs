@@ -8,7 +8,7 @@
 use super::report::{ScenarioEvent, ScenarioReport, TraceSample};
 use super::stick::{StickIntegrator, Sticks};
 use super::{ScenarioConfig, ScenarioName};
-use crate::config::{BoxObstacle, DroneSpawn, WorldConfig};
+use crate::config::{BoxObstacle, ConfigError, DroneSpawn, WorldConfig};
 use crate::world::{Push, World};
 use std::time::Instant;
 use swarmdeck_firmware::math::{Quat, Vec3};
@@ -27,10 +27,12 @@ const TAKEOFF_TIMEOUT_S: f64 = 8.0;
 /// Longest wait for a landing after the land command [s].
 const LAND_TIMEOUT_S: f64 = 12.0;
 
-/// Runs one scenario to the end and scores it.
-pub fn run(name: ScenarioName, config: &ScenarioConfig) -> ScenarioReport {
+/// Runs one scenario to the end and scores it. A configuration the simulator refuses (a
+/// physics rate that is not a multiple of 500 Hz, a tilt out of range, no drones…) is an error,
+/// and nothing runs.
+pub fn run(name: ScenarioName, config: &ScenarioConfig) -> Result<ScenarioReport, ConfigError> {
     let started = Instant::now();
-    let mut run = Run::new(name, config);
+    let mut run = Run::new(name, config)?;
     match name {
         ScenarioName::Hover => hover(&mut run),
         ScenarioName::Step => step(&mut run),
@@ -40,7 +42,7 @@ pub fn run(name: ScenarioName, config: &ScenarioConfig) -> ScenarioReport {
     }
     let mut report = run.finish(name, config);
     report.wall_s = started.elapsed().as_secs_f64();
-    report
+    Ok(report)
 }
 
 /// Per-drone accumulators of squared errors.
@@ -70,8 +72,14 @@ struct Run {
 }
 
 impl Run {
-    fn new(name: ScenarioName, config: &ScenarioConfig) -> Self {
-        let n = config.drones.clamp(1, 10_000);
+    fn new(name: ScenarioName, config: &ScenarioConfig) -> Result<Self, ConfigError> {
+        if config.drones == 0 || config.drones > 10_000 {
+            return Err(ConfigError::Value {
+                field: "scenario.drones",
+                value: config.drones as f64,
+            });
+        }
+        let n = config.drones;
         let side = (n as f32).sqrt().ceil() as usize;
         let homes: Vec<Vec3> = (0..n)
             .map(|i| {
@@ -87,11 +95,7 @@ impl Run {
             physics_hz: config.physics_hz,
             ..WorldConfig::default()
         };
-        wc.mocap.tilt_deg = if config.mocap_tilt_deg.is_finite() {
-            config.mocap_tilt_deg.clamp(-45.0, 45.0)
-        } else {
-            0.0
-        };
+        wc.mocap.tilt_deg = config.mocap_tilt_deg;
         let params = config.params.unwrap_or_else(|| config.controller.params());
         let spawns: Vec<DroneSpawn> = homes
             .iter()
@@ -114,16 +118,9 @@ impl Run {
         let axis = wc.mocap.tilt_axis.try_normalize().unwrap_or(Vec3::X);
         let mocap_from_world = Quat::from_axis_angle(axis, wc.mocap.tilt_deg.to_radians());
         let physics_hz = wc.physics_hz;
-        let world = match World::new(wc, &spawns) {
-            Ok(w) => w,
-            // The config above is built from clamped values; fall back to the defaults if a
-            // future field still rejects it rather than panic.
-            Err(_) => {
-                World::new(WorldConfig::default(), &spawns).unwrap_or_else(|_| unreachable_world())
-            }
-        };
+        let world = World::new(wc, &spawns)?;
         let steps_per_sample = u64::from((physics_hz / SAMPLE_HZ).max(1));
-        Self {
+        Ok(Self {
             world,
             scores: vec![Score::default(); homes.len()],
             homes,
@@ -137,7 +134,7 @@ impl Run {
             samples_per_stream: SAMPLE_HZ / STREAM_HZ,
             sample_index: 0,
             report: ScenarioReport::default(),
-        }
+        })
     }
 
     fn drones(&self) -> usize {
@@ -321,12 +318,6 @@ impl Run {
         r.trace = self.trace;
         r
     }
-}
-
-fn unreachable_world() -> World {
-    // Only reached if the default config itself is invalid, which the sim's tests rule out.
-    World::new(WorldConfig::ideal(), &[])
-        .unwrap_or_else(|e| panic!("default world config is invalid: {e:?}"))
 }
 
 /// Hover: take off to 0.6 m, hold 20 s, land.
