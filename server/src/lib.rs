@@ -5,6 +5,9 @@
 //!   Crazyradio over USB), and link URIs.
 //! - [`radio_scheduler`]: per radio, what to transmit next: packed pose broadcasts, setpoints,
 //!   commands and telemetry polls within the airtime budget, with per-drone link metrics.
+//! - [`sim_serve`]: the simulated swarm, paced to wall-clock time, each drone a CRTP/UDP
+//!   endpoint the stock Python client connects to (`swarmdeck sim --crtp-udp`).
 
 pub mod link;
 pub mod radio_scheduler;
+pub mod sim_serve;

@@ -1,7 +1,8 @@
 //! `swarmdeck`: the one binary of the project.
 //!
-//! Today it runs the paper's scenarios (`swarmdeck scenario NAME`) and the simulator benchmark
-//! (`swarmdeck bench sim`), and opens links (`swarmdeck --link URI`, repeatable) and reports
+//! Today it runs the paper's scenarios (`swarmdeck scenario NAME`), the simulator benchmark
+//! (`swarmdeck bench sim`), the simulated swarm as CRTP/UDP endpoints for stock clients
+//! (`swarmdeck sim --crtp-udp BASEPORT`), and opens links (`swarmdeck --link URI`, repeatable) and reports
 //! on them. The mission server and web console come later, as the default when no subcommand
 //! is given.
 
@@ -14,6 +15,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result};
 use clap::{CommandFactory, Parser, Subcommand, ValueEnum};
 use swarmdeck_server::link::{AnyLink, Delivery, Link as _, LinkUri};
+use swarmdeck_server::sim_serve::{self, SimServeConfig, SimServer};
 use swarmdeck_sim::scenario::{self, Controller, ScenarioConfig, ScenarioName, ScenarioReport};
 
 /// Largest swarm a scenario may fly.
@@ -39,6 +41,10 @@ struct Cli {
 enum Command {
     /// Fly one of the paper's scenarios in the simulator and score it.
     Scenario(ScenarioArgs),
+    /// Run the simulated swarm paced to wall-clock time, drone i a CRTP/UDP endpoint on
+    /// 127.0.0.1:(BASEPORT + i) for the stock Python client (`udp://127.0.0.1:BASEPORT`);
+    /// the simulator sends the drones their mocap poses. Runs until Ctrl-C or SIGTERM.
+    Sim(SimArgs),
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -69,6 +75,29 @@ struct ScenarioArgs {
     /// Where to write the SVG plot of drone 0 [default: swarmdeck-<NAME>-seed<SEED>.svg].
     #[arg(long, value_name = "PATH")]
     plot: Option<PathBuf>,
+}
+
+#[derive(Debug, clap::Args)]
+struct SimArgs {
+    /// Number of drones, 1 to 100, on a 1 m grid.
+    #[arg(long, default_value_t = 1, value_parser = parse_sim_drones)]
+    drones: usize,
+    /// Drone i answers CRTP over UDP on 127.0.0.1:(BASEPORT + i) (cflib scans 19850..=19859).
+    #[arg(long = "crtp-udp", value_name = "BASEPORT", value_parser = clap::value_parser!(u16).range(1..))]
+    crtp_udp: u16,
+    /// RNG seed of the world.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+}
+
+impl SimArgs {
+    fn config(&self) -> SimServeConfig {
+        SimServeConfig {
+            drones: self.drones,
+            base_port: self.crtp_udp,
+            seed: self.seed,
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -110,6 +139,14 @@ struct BenchSimArgs {
 fn main() -> ExitCode {
     // Usage errors exit with 2 (clap); run-time errors with 1, as one line and its causes.
     let cli = Cli::parse();
+    if let Some(Command::Sim(args)) = &cli.command
+        && let Err(e) = args.config().validate()
+    {
+        let mut cli = Cli::command();
+        cli.build();
+        let mut sim = cli.find_subcommand_mut("sim").cloned().unwrap_or(cli);
+        sim.error(clap::error::ErrorKind::ValueValidation, e).exit();
+    }
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         // A closed stdout (`swarmdeck ... | head`) ends the run quietly.
@@ -130,6 +167,7 @@ fn is_broken_pipe(err: &anyhow::Error) -> bool {
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Some(Command::Scenario(args)) => run_scenario(&args),
+        Some(Command::Sim(args)) => run_sim(&args),
         Some(Command::Bench {
             bench: BenchCommand::Sim(args),
         }) => run_bench_sim(&args),
@@ -184,6 +222,70 @@ fn run_links(uris: &[LinkUri]) -> Result<()> {
         stdout.flush()?;
         Ok(())
     })
+}
+
+/// Serves the simulated swarm over CRTP/UDP until Ctrl-C or SIGTERM.
+fn run_sim(args: &SimArgs) -> Result<()> {
+    let config = args.config();
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .context("starting the async runtime")?;
+    runtime.block_on(async {
+        let server = SimServer::bind(config).await?;
+        let mut stdout = std::io::stdout().lock();
+        let drones = if config.drones == 1 { "drone" } else { "drones" };
+        writeln!(
+            stdout,
+            "swarmdeck sim: {} {drones}, seed {}, paced to wall-clock time, mocap poses sent over CRTP",
+            config.drones, config.seed
+        )?;
+        for (i, uri) in server.uris().iter().enumerate() {
+            let (x, y) = config.spawn_xy(i);
+            writeln!(stdout, "drone {i}: {uri} (x {x:.1} m, y {y:.1} m)")?;
+        }
+        writeln!(stdout, "ready")?;
+        stdout.flush()?;
+        drop(stdout);
+        let stats = server.run(shutdown_signal()).await;
+        eprintln!(
+            "swarmdeck sim: stopped after {:.3} s simulated; datagrams in {}, out {}, null probes {}, malformed {}, refused {}, send failures {}, lag drops {}",
+            stats.sim_time_ms as f64 / 1000.0,
+            stats.datagrams_in,
+            stats.datagrams_out,
+            stats.null_probes,
+            stats.malformed,
+            stats.refused,
+            stats.send_failed,
+            stats.lag_drops
+        );
+        Ok(())
+    })
+}
+
+/// Completes on Ctrl-C (SIGINT) or, on Unix, SIGTERM. If the handlers cannot be installed it
+/// never completes (the process then ends by the default action of the signal).
+async fn shutdown_signal() {
+    let ctrl_c = async {
+        if tokio::signal::ctrl_c().await.is_err() {
+            std::future::pending::<()>().await;
+        }
+    };
+    #[cfg(unix)]
+    let term = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! {
+        () = ctrl_c => {}
+        () = term => {}
+    }
 }
 
 fn run_scenario(args: &ScenarioArgs) -> Result<()> {
@@ -364,6 +466,10 @@ fn parse_scenario_drones(text: &str) -> Result<usize, String> {
     parse_count(text, MAX_SCENARIO_DRONES)
 }
 
+fn parse_sim_drones(text: &str) -> Result<usize, String> {
+    parse_count(text, sim_serve::MAX_DRONES)
+}
+
 fn parse_bench_drones(text: &str) -> Result<usize, String> {
     parse_count(text, MAX_BENCH_DRONES)
 }
@@ -472,6 +578,39 @@ mod tests {
             let err = parse(args).unwrap_err();
             assert_eq!(err.exit_code(), 2, "{args:?}");
         }
+    }
+
+    #[test]
+    fn sim_args_parse_and_ranges_are_checked() {
+        let cli = parse(&["sim", "--drones", "3", "--crtp-udp", "19850", "--seed", "7"]).unwrap();
+        let Some(Command::Sim(args)) = cli.command else {
+            panic!("not a sim command");
+        };
+        assert_eq!(
+            args.config(),
+            SimServeConfig {
+                drones: 3,
+                base_port: 19850,
+                seed: 7
+            }
+        );
+        assert!(args.config().validate().is_ok());
+        for bad in [
+            &["sim"][..],
+            &["sim", "--crtp-udp", "0"],
+            &["sim", "--crtp-udp", "65536"],
+            &["sim", "--crtp-udp", "19850", "--drones", "0"],
+            &["sim", "--crtp-udp", "19850", "--drones", "101"],
+        ] {
+            assert_eq!(parse(bad).unwrap_err().exit_code(), 2, "{bad:?}");
+        }
+        // Parses, but the ports run past 65535: refused before anything is bound.
+        let cli = parse(&["sim", "--drones", "10", "--crtp-udp", "65530"]).unwrap();
+        let Some(Command::Sim(args)) = cli.command else {
+            panic!("not a sim command");
+        };
+        let err = args.config().validate().unwrap_err().to_string();
+        assert!(err.contains("65530..=65539"), "{err}");
     }
 
     #[test]
