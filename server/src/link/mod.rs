@@ -15,6 +15,7 @@
 
 pub mod radio;
 pub mod sim;
+pub mod sim_world;
 pub mod udp;
 mod uri;
 

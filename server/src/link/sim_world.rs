@@ -1,0 +1,263 @@
+//! The `sim` link's far end: simulated drones reached only through CRTP bytes over the
+//! simulated Crazyradio medium (`swarmdeck_sim::radio::SimRadio`).
+//!
+//! [`WorldRadio`] owns a physics [`World`] and one [`SimRadio`]. Each exchange the host makes
+//! (a unicast with its ack, or a broadcast) is timed by the medium; the world is then stepped
+//! to the medium's clock, so the drones fly in step with the radio traffic, in virtual time. A
+//! drone's radio chip is modelled as two queues: the bytes it heard go to its flight code
+//! (`CrtpDrone::receive`) once the exchange is over, and the ack it attaches is the oldest
+//! packet its flight code had queued before that exchange (a reply to the packet just heard
+//! comes back on a later ack, as on a real Crazyflie).
+//!
+//! Duplicates: with lossless link conditions (the default) every packet arrives once. With ack
+//! loss the medium delivers duplicates, as the air does; the host side must then run safelink
+//! (`SimRadio` carries the header bits unchanged), which `SimLink` does not do yet.
+
+use std::collections::VecDeque;
+
+use swarmdeck_protocol::RawPacket;
+use swarmdeck_sim::World;
+use swarmdeck_sim::radio::{
+    RadioAddress as SimAddress, RadioConfig, RadioEndpoint, RadioError, RadioEvent, SimRadio,
+};
+
+use super::RadioAddress;
+use super::sim::{SimAck, SimChannel, SimMedium};
+
+/// One drone's radio chip: what it heard, and the acks it has ready.
+#[derive(Debug, Default)]
+struct Chip {
+    heard: Vec<Vec<u8>>,
+    acks: VecDeque<RawPacket>,
+}
+
+impl RadioEndpoint for Chip {
+    fn deliver(&mut self, bytes: &[u8]) {
+        self.heard.push(bytes.to_vec());
+    }
+
+    fn ack_payload(&mut self) -> Option<RawPacket> {
+        self.acks.pop_front()
+    }
+}
+
+/// Largest number of ack payloads a chip holds (the nRF51's queue is short).
+const ACK_QUEUE: usize = 8;
+
+/// A simulated swarm on one simulated Crazyradio.
+pub struct WorldRadio {
+    world: World,
+    radio: SimRadio,
+    chips: Vec<Chip>,
+    /// Packets the flight code refused or the medium could not carry.
+    refused: u64,
+}
+
+impl std::fmt::Debug for WorldRadio {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("WorldRadio")
+            .field("drones", &self.chips.len())
+            .field("now_us", &self.radio.now_us())
+            .field("refused", &self.refused)
+            .finish()
+    }
+}
+
+impl WorldRadio {
+    /// Puts every drone of `world` on one radio with `config`; drone `i` answers on the
+    /// default address with its last byte set to `i` (`E7E7E7E7xx`, the radio id the drone's
+    /// packed-pose filter uses).
+    pub fn new(world: World, config: RadioConfig) -> Result<Self, RadioError> {
+        let mut radio = SimRadio::new(config)?;
+        let n = world.drone_count();
+        for i in 0..n {
+            radio.add_drone(SimAddress::from_bytes(Self::address(i).0), i)?;
+        }
+        let chips = (0..n).map(|_| Chip::default()).collect();
+        Ok(Self {
+            world,
+            radio,
+            chips,
+            refused: 0,
+        })
+    }
+
+    /// The radio address of drone `i` (`E7 E7 E7 E7 i`, wrapping past 255).
+    pub fn address(i: usize) -> RadioAddress {
+        RadioAddress([0xE7, 0xE7, 0xE7, 0xE7, (i & 0xFF) as u8])
+    }
+
+    /// The simulated world.
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// The simulated world, to add pushes or read events.
+    pub fn world_mut(&mut self) -> &mut World {
+        &mut self.world
+    }
+
+    /// The medium (statistics, link conditions).
+    pub fn radio(&self) -> &SimRadio {
+        &self.radio
+    }
+
+    /// Packets refused by a drone's flight code or by the medium, so far.
+    pub fn refused(&self) -> u64 {
+        self.refused
+    }
+
+    /// Hands what each chip heard to its drone, steps the world to the medium's clock, and
+    /// lets each chip take the packets its drone queued meanwhile as future acks.
+    fn settle(&mut self) {
+        for (i, chip) in self.chips.iter_mut().enumerate() {
+            for bytes in chip.heard.drain(..) {
+                if self.world.crtp_receive(i, &bytes).is_err() {
+                    self.refused += 1;
+                }
+            }
+        }
+        let now_s = self.radio.now_us() as f64 * 1e-6;
+        let lag_s = now_s - self.world.time_s();
+        if lag_s > 0.0 {
+            self.world.run_for(lag_s);
+        }
+        for (i, chip) in self.chips.iter_mut().enumerate() {
+            while chip.acks.len() < ACK_QUEUE {
+                match self.world.crtp_pop_downlink(i) {
+                    Some(p) => chip.acks.push_back(p),
+                    None => break,
+                }
+            }
+        }
+    }
+}
+
+impl SimMedium for WorldRadio {
+    fn unicast(&mut self, _on: SimChannel, address: RadioAddress, bytes: &[u8]) -> SimAck {
+        let Ok(packet) = RawPacket::from_bytes(bytes) else {
+            self.refused += 1;
+            return SimAck::default();
+        };
+        let event =
+            self.radio
+                .transmit_unicast(SimAddress::from_bytes(address.0), packet, &mut self.chips);
+        let ack = match event {
+            Ok(RadioEvent::Acked {
+                payload, retries, ..
+            }) => SimAck {
+                acked: true,
+                retries,
+                payload: payload.map(|p| p.to_vec()).unwrap_or_default(),
+            },
+            Ok(RadioEvent::Lost { retries, .. }) => SimAck {
+                acked: false,
+                retries,
+                payload: Vec::new(),
+            },
+            Ok(RadioEvent::Broadcast { .. }) | Err(_) => {
+                self.refused += 1;
+                SimAck::default()
+            }
+        };
+        self.settle();
+        ack
+    }
+
+    fn broadcast(&mut self, _on: SimChannel, bytes: &[u8]) {
+        match RawPacket::from_bytes(bytes) {
+            Ok(packet) => {
+                if self
+                    .radio
+                    .transmit_broadcast(packet, &mut self.chips)
+                    .is_err()
+                {
+                    self.refused += 1;
+                }
+            }
+            Err(_) => self.refused += 1,
+        }
+        self.settle();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::link::sim::SimLink;
+    use crate::link::{DataRate, Delivery, Link};
+    use swarmdeck_firmware::{FlightState, Params};
+    use swarmdeck_protocol::Uplink;
+    use swarmdeck_protocol::high_level::{HighLevel, TakeoffLand};
+    use swarmdeck_sim::{DroneSpawn, WorldConfig};
+
+    fn swarm(n: usize) -> SimLink<WorldRadio> {
+        let spawns: Vec<DroneSpawn> = (0..n)
+            .map(|i| DroneSpawn::on_ground(i as f32, 0.0).with_params(Params::full()))
+            .collect();
+        let world = World::new(WorldConfig::default(), &spawns).expect("world");
+        let radio = WorldRadio::new(world, RadioConfig::default()).expect("radio");
+        SimLink::new(
+            radio,
+            SimChannel {
+                channel: 80,
+                rate: DataRate::Mbps2,
+            },
+        )
+    }
+
+    #[tokio::test]
+    async fn a_high_level_take_off_over_the_simulated_radio_flies_the_drone() {
+        let mut link = swarm(2);
+        // Let the drones see their first poses (the take-off needs one).
+        for _ in 0..200 {
+            link.poll(WorldRadio::address(1)).await.expect("poll");
+        }
+        let takeoff = Uplink::HighLevel(HighLevel::Takeoff(TakeoffLand {
+            group_mask: 0,
+            height_m: 0.5,
+            yaw_rad: 0.0,
+            use_current_yaw: true,
+            duration_s: 2.0,
+        }));
+        let delivery = link
+            .send(WorldRadio::address(1), takeoff.encode())
+            .await
+            .expect("send");
+        assert!(matches!(delivery, Delivery::Acked { .. }), "{delivery:?}");
+        // Poll with null packets (about 0.76 ms of air each) until 4 s have passed.
+        let mut replies = 0;
+        while link.radio_mut().world().time_s() < 4.5 {
+            if let Delivery::Acked {
+                downlink: Some(_), ..
+            } = link.poll(WorldRadio::address(1)).await.expect("poll")
+            {
+                replies += 1;
+            }
+        }
+        let radio = link.radio_mut();
+        assert_eq!(
+            radio.world().firmware(1).map(|f| f.state()),
+            Some(FlightState::Flying)
+        );
+        let z = radio
+            .world()
+            .ground_truth(1)
+            .map(|t| t.position_m.z)
+            .unwrap_or(0.0);
+        assert!((z - 0.5).abs() < 0.05, "drone 1 at {z}");
+        let z0 = radio
+            .world()
+            .ground_truth(0)
+            .map(|t| t.position_m.z)
+            .unwrap_or(1.0);
+        assert!(z0 < 0.05, "drone 0 was not addressed: {z0}");
+        assert!(
+            replies >= 1,
+            "the high-level commander's reply came back on an ack"
+        );
+        assert_eq!(radio.refused(), 0);
+        let stats = radio.radio().radio_stats();
+        assert!(stats.exchanges > 5_000, "{stats:?}");
+    }
+}
