@@ -9,8 +9,11 @@
 //!   absent. Without it the test fails, unless `SWARMDECK_SKIP_CFLIB=1` is set outside CI
 //!   (`CI=true` always fails).
 
+#[path = "support/cflib.rs"]
+mod cflib;
+
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 use swarmdeck_protocol::commander::*;
@@ -21,7 +24,7 @@ use swarmdeck_protocol::param::*;
 use swarmdeck_protocol::supervisor::*;
 use swarmdeck_protocol::*;
 
-const CFLIB_VERSION: &str = "0.1.34";
+use cflib::{CFLIB_VERSION, cflib_python_or_skip};
 
 /// What we encode for each of the script's calls (same arguments, converted as cflib's API
 /// documents: cflib's pitch is negated on the wire, HL yaw `None` = use current yaw, ...).
@@ -451,85 +454,10 @@ fn checked_in_vectors_match_our_encoder() {
     compare(&vectors);
 }
 
-fn workspace_target() -> PathBuf {
-    std::env::var_os("CARGO_TARGET_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../target"))
-}
-
-/// The venv's Python with cflib installed, creating the venv if needed; or why not.
-fn cflib_python() -> Result<PathBuf, String> {
-    let venv = workspace_target().join("pyenv");
-    let python = venv.join("bin/python");
-    let has_cflib = |py: &Path| {
-        Command::new(py)
-            .args([
-                "-c",
-                &format!(
-                    "import importlib.metadata as m; assert m.version('cflib') == '{CFLIB_VERSION}'"
-                ),
-            ])
-            .status()
-            .is_ok_and(|s| s.success())
-    };
-    if let Some(p) = std::env::var_os("SWARMDECK_CFLIB_PYTHON") {
-        let p = PathBuf::from(p);
-        return if has_cflib(&p) {
-            Ok(p)
-        } else {
-            Err(format!("{} has no cflib {CFLIB_VERSION}", p.display()))
-        };
-    }
-    if python.exists() && has_cflib(&python) {
-        return Ok(python);
-    }
-    let run = |cmd: &mut Command| -> Result<(), String> {
-        let out = cmd.output().map_err(|e| format!("{cmd:?}: {e}"))?;
-        if out.status.success() {
-            Ok(())
-        } else {
-            Err(format!(
-                "{cmd:?} failed: {}",
-                String::from_utf8_lossy(&out.stderr)
-            ))
-        }
-    };
-    if !python.exists() {
-        run(Command::new("python3").args(["-m", "venv"]).arg(&venv))?;
-    }
-    run(Command::new(venv.join("bin/pip")).args([
-        "install",
-        "--quiet",
-        &format!("cflib=={CFLIB_VERSION}"),
-    ]))?;
-    if has_cflib(&python) {
-        Ok(python)
-    } else {
-        Err(format!(
-            "cflib {CFLIB_VERSION} not importable from {}",
-            python.display()
-        ))
-    }
-}
-
 #[test]
 fn live_cflib_vectors_match_our_encoder() {
-    let python = match cflib_python() {
-        Ok(p) => p,
-        Err(why) => {
-            let ci = std::env::var("CI").is_ok_and(|v| v == "true" || v == "1");
-            if !ci && std::env::var("SWARMDECK_SKIP_CFLIB").is_ok_and(|v| v == "1") {
-                println!(
-                    "SKIPPED: cflib {CFLIB_VERSION} unavailable ({why}); SWARMDECK_SKIP_CFLIB=1"
-                );
-                return;
-            }
-            panic!(
-                "cflib {CFLIB_VERSION} is needed for this test and could not be set up: {why}\n\
-                 install it with `python3 -m venv target/pyenv && target/pyenv/bin/pip install cflib=={CFLIB_VERSION}`, \
-                 or set SWARMDECK_CFLIB_PYTHON; outside CI, SWARMDECK_SKIP_CFLIB=1 skips the test"
-            );
-        }
+    let Some(python) = cflib_python_or_skip() else {
+        return;
     };
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/cflib_vectors.py");
     let out = Command::new(&python)

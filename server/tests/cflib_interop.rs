@@ -11,13 +11,17 @@
 //! set outside CI (`CI=true` always fails). Every wait is bounded; the whole test takes about
 //! 20 s.
 
+#[path = "../../protocol/tests/support/cflib.rs"]
+mod cflib;
+
 use std::io::{BufRead as _, BufReader, Read as _};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-const CFLIB_VERSION: &str = "0.1.34";
+use cflib::{CFLIB_VERSION, cflib_python_or_skip};
+
 /// The script's own waits add up to about 17 s; this bounds it whatever happens.
 const SCRIPT_TIMEOUT: Duration = Duration::from_secs(45);
 const STARTUP_TIMEOUT: Duration = Duration::from_secs(10);
@@ -31,68 +35,6 @@ impl Drop for Reaper {
             let _ = self.0.kill();
         }
         let _ = self.0.wait();
-    }
-}
-
-fn workspace_target() -> PathBuf {
-    std::env::var_os("CARGO_TARGET_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../target"))
-}
-
-/// The venv's Python with cflib installed, creating the venv if needed; or why not.
-fn cflib_python() -> Result<PathBuf, String> {
-    let venv = workspace_target().join("pyenv");
-    let python = venv.join("bin/python");
-    let has_cflib = |py: &Path| {
-        Command::new(py)
-            .args([
-                "-c",
-                &format!(
-                    "import importlib.metadata as m; assert m.version('cflib') == '{CFLIB_VERSION}'"
-                ),
-            ])
-            .stderr(Stdio::null())
-            .status()
-            .is_ok_and(|s| s.success())
-    };
-    if let Some(p) = std::env::var_os("SWARMDECK_CFLIB_PYTHON") {
-        let p = PathBuf::from(p);
-        return if has_cflib(&p) {
-            Ok(p)
-        } else {
-            Err(format!("{} has no cflib {CFLIB_VERSION}", p.display()))
-        };
-    }
-    if python.exists() && has_cflib(&python) {
-        return Ok(python);
-    }
-    let run = |cmd: &mut Command| -> Result<(), String> {
-        let out = cmd.output().map_err(|e| format!("{cmd:?}: {e}"))?;
-        if out.status.success() {
-            Ok(())
-        } else {
-            Err(format!(
-                "{cmd:?} failed: {}",
-                String::from_utf8_lossy(&out.stderr)
-            ))
-        }
-    };
-    if !python.exists() {
-        run(Command::new("python3").args(["-m", "venv"]).arg(&venv))?;
-    }
-    run(Command::new(venv.join("bin/pip")).args([
-        "install",
-        "--quiet",
-        &format!("cflib=={CFLIB_VERSION}"),
-    ]))?;
-    if has_cflib(&python) {
-        Ok(python)
-    } else {
-        Err(format!(
-            "cflib {CFLIB_VERSION} not importable from {}",
-            python.display()
-        ))
     }
 }
 
@@ -164,22 +106,8 @@ fn f64_at(v: &serde_json::Value, path: &[&str]) -> f64 {
 
 #[test]
 fn stock_cflib_connects_logs_tunes_takes_off_and_lands() {
-    let python = match cflib_python() {
-        Ok(p) => p,
-        Err(why) => {
-            let ci = std::env::var("CI").is_ok_and(|v| v == "true" || v == "1");
-            if !ci && std::env::var("SWARMDECK_SKIP_CFLIB").is_ok_and(|v| v == "1") {
-                println!(
-                    "SKIPPED: cflib {CFLIB_VERSION} unavailable ({why}); SWARMDECK_SKIP_CFLIB=1"
-                );
-                return;
-            }
-            panic!(
-                "cflib {CFLIB_VERSION} is needed for this test and could not be set up: {why}\n\
-                 install it with `python3 -m venv target/pyenv && target/pyenv/bin/pip install cflib=={CFLIB_VERSION}`, \
-                 or set SWARMDECK_CFLIB_PYTHON; outside CI, SWARMDECK_SKIP_CFLIB=1 skips the test"
-            );
-        }
+    let Some(python) = cflib_python_or_skip() else {
+        return;
     };
 
     // cflib's scan probes 19850..=19859: serve on one of those if free (the script then checks
