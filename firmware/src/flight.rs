@@ -645,10 +645,9 @@ impl Firmware {
             return;
         }
         let f_e = self.position.f_e;
-        let collision_force = self
-            .collision
+        // The band-passed force stays in `self.collision` for detection below.
+        self.collision
             .update(f_e, &self.derived.collision, DT_POS_S);
-        let _ = collision_force;
 
         // Poses.
         let manual = matches!(self.source, Source::Manual(_));
