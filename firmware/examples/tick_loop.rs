@@ -38,7 +38,11 @@ fn main() {
     }
     let start = std::time::Instant::now();
     for i in 0..ticks {
-        let pose = if i.is_multiple_of(2) { Some(pose) } else { None };
+        let pose = if i.is_multiple_of(2) {
+            Some(pose)
+        } else {
+            None
+        };
         black_box(fw.tick(black_box(&input(pose))));
     }
     let per_tick = start.elapsed().as_nanos() as f64 / f64::from(ticks.max(1));
