@@ -17,11 +17,14 @@
 //! CRC ([`crc32`], [`TocCrc`]) and typed log/param values ([`LogValue`], [`ParamValue`]).
 //!
 //! `no_std`, no allocation. Features: `std` (`std::error::Error` impls, `RawPacket::to_vec`),
-//! `serde` (Serialize/Deserialize on the packet types).
+//! `serde` (Serialize/Deserialize on the packet types), `console` (the [`console`] messages
+//! between server and browser; needs std).
 #![cfg_attr(not(any(test, feature = "std")), no_std)]
 
 mod bounded;
 pub mod commander;
+#[cfg(feature = "console")]
+pub mod console;
 mod crc;
 mod error;
 mod header;
