@@ -1,5 +1,7 @@
-//! The mission server's library: links to drones and the radio scheduler. The `swarmdeck`
-//! binary (`main.rs`) builds on it.
+//! The mission server's library. The `swarmdeck` binary (`main.rs`) builds on it.
+//!
+//! - [`serve`]: starts the server ([`serve::Server`]): the [`runtime`] task (simulated swarm,
+//!   radio scheduler, [`swarm`] manager) and the [`api`] (REST, WebSocket, the console's files).
 //!
 //! - [`link`]: the [`link::Link`] interface and its transports (simulated radio, CRTP over UDP,
 //!   Crazyradio over USB), and link URIs.
@@ -8,6 +10,11 @@
 //! - [`sim_serve`]: the simulated swarm, paced to wall-clock time, each drone a CRTP/UDP
 //!   endpoint the stock Python client connects to (`swarmdeck sim --crtp-udp`).
 
+pub mod api;
 pub mod link;
+mod openapi;
 pub mod radio_scheduler;
+pub mod runtime;
+pub mod serve;
 pub mod sim_serve;
+pub mod swarm;

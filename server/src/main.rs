@@ -1,12 +1,14 @@
 //! `swarmdeck`: the one binary of the project.
 //!
-//! Today it runs the paper's scenarios (`swarmdeck scenario NAME`), the simulator benchmark
-//! (`swarmdeck bench sim`), the simulated swarm as CRTP/UDP endpoints for stock clients
-//! (`swarmdeck sim --crtp-udp BASEPORT`), and opens links (`swarmdeck --link URI`, repeatable) and reports
-//! on them. The mission server and web console come later, as the default when no subcommand
-//! is given.
+//! With no subcommand: the mission server and web console (`serve.rs`). Subcommands: the
+//! paper's scenarios (`swarmdeck scenario NAME`), the simulator benchmark (`swarmdeck bench
+//! sim`), the simulated swarm as CRTP/UDP endpoints for stock clients (`swarmdeck sim
+//! --crtp-udp BASEPORT`), and a link check (`swarmdeck link-check URI...`).
 
+mod cli_serve;
 mod plot;
+
+use cli_serve::ServeArgs;
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -26,13 +28,14 @@ const MAX_BENCH_DRONES: usize = 100_000;
 const MAX_MOCAP_TILT_DEG: f32 = 45.0;
 
 /// Swarmdeck: a mission console for Crazyflie-class nano quadrotor swarms.
+///
+/// With no subcommand it runs the mission server: a simulated swarm (8 drones by default) on
+/// the simulated radio, the web console and the API at http://127.0.0.1:8080.
 #[derive(Debug, Parser)]
 #[command(name = "swarmdeck", version, about, long_about = None, args_conflicts_with_subcommands = true)]
 struct Cli {
-    /// Open a link and report on it (repeatable): radio://DONGLE/CHANNEL/RATE[/ADDRESS][?safelink=0],
-    /// radiobroadcast://DONGLE/CHANNEL/RATE or udp://IP:PORT. A missing Crazyradio is an error (exit 1).
-    #[arg(long = "link", value_name = "URI", value_parser = parse_link_uri)]
-    links: Vec<LinkUri>,
+    #[command(flatten)]
+    serve: ServeArgs,
     #[command(subcommand)]
     command: Option<Command>,
 }
@@ -45,6 +48,13 @@ enum Command {
     /// 127.0.0.1:(BASEPORT + i) for the stock Python client (`udp://127.0.0.1:BASEPORT`);
     /// the simulator sends the drones their mocap poses. Runs until Ctrl-C or SIGTERM.
     Sim(SimArgs),
+    /// Open links and report on them: radio://DONGLE/CHANNEL/RATE[/ADDRESS][?safelink=0],
+    /// radiobroadcast://DONGLE/CHANNEL/RATE or udp://IP:PORT. A missing Crazyradio is an error (exit 1).
+    LinkCheck {
+        /// The links.
+        #[arg(value_name = "URI", value_parser = parse_link_uri, required = true)]
+        links: Vec<LinkUri>,
+    },
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -171,13 +181,8 @@ fn run(cli: Cli) -> Result<()> {
         Some(Command::Bench {
             bench: BenchCommand::Sim(args),
         }) => run_bench_sim(&args),
-        None if !cli.links.is_empty() => run_links(&cli.links),
-        None => {
-            // Hook: this will start the mission server and web console.
-            Cli::command().print_help()?;
-            println!();
-            Ok(())
-        }
+        Some(Command::LinkCheck { links }) => run_links(&links),
+        None => cli_serve::run(cli.serve),
     }
 }
 
@@ -265,7 +270,7 @@ fn run_sim(args: &SimArgs) -> Result<()> {
 
 /// Completes on Ctrl-C (SIGINT) or, on Unix, SIGTERM. If the handlers cannot be installed it
 /// never completes (the process then ends by the default action of the signal).
-async fn shutdown_signal() {
+pub(crate) async fn shutdown_signal() {
     let ctrl_c = async {
         if tokio::signal::ctrl_c().await.is_err() {
             std::future::pending::<()>().await;
@@ -512,7 +517,7 @@ mod tests {
             "udp://127.0.0.1:19850",
         ])
         .unwrap();
-        assert_eq!(cli.links.len(), 2);
+        assert_eq!(cli.serve.links.len(), 2);
         assert!(cli.command.is_none());
         let err = parse(&["--link", "radio://0/200/2M"]).unwrap_err();
         assert_eq!(err.exit_code(), 2);

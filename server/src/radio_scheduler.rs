@@ -486,6 +486,12 @@ impl RadioScheduler {
         Ok(())
     }
 
+    /// Drops the streamed setpoint not yet delivered, if any.
+    pub fn clear_setpoint(&mut self, address: RadioAddress) -> Result<(), SchedulerError> {
+        self.drone_mut(address)?.setpoint = None;
+        Ok(())
+    }
+
     /// Queues a command that must reach the drone (in order, retried).
     pub fn queue_command(
         &mut self,

@@ -1,4 +1,7 @@
-//! Shared helpers for the workspace-level tests: scenario runs over several seeds.
+//! Shared helpers for the workspace-level tests: scenario runs over several seeds, and a
+//! client of the mission server's API ([`client`]).
+
+pub mod client;
 
 use swarmdeck_sim::scenario::{self, Controller, ScenarioConfig, ScenarioName, ScenarioReport};
 

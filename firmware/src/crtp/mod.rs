@@ -279,6 +279,12 @@ impl CrtpDrone {
         self.queue.dropped_log_data()
     }
 
+    /// The position the drone reports (`stateEstimate.x/y/z`) [m]: the flight code's estimate
+    /// while the motors run, the latest mocap pose while they are off.
+    pub fn reported_position_m(&self) -> Vec3 {
+        self.position_estimate(&self.fw.telemetry())
+    }
+
     /// The next packet to send down, oldest first.
     pub fn pop_downlink(&mut self) -> Option<RawPacket> {
         self.queue.pop()

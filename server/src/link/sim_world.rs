@@ -102,6 +102,20 @@ impl WorldRadio {
         &self.radio
     }
 
+    /// The medium, to change link conditions.
+    pub fn radio_mut(&mut self) -> &mut SimRadio {
+        &mut self.radio
+    }
+
+    /// Lets the medium's clock run to `t_us` [µs] without transmitting (the radio idle), and
+    /// steps the world to there. A time before the medium's clock changes nothing.
+    pub fn advance_to(&mut self, t_us: u64) {
+        if t_us > self.radio.now_us() && self.radio.poll(t_us, &mut self.chips).is_err() {
+            self.refused += 1;
+        }
+        self.settle();
+    }
+
     /// Packets refused by a drone's flight code or by the medium, so far.
     pub fn refused(&self) -> u64 {
         self.refused

@@ -1,0 +1,570 @@
+//! The HTTP and WebSocket API, versioned under `/api/v1`, and the web console's files at `/`.
+//!
+//! | method | path | body → answer |
+//! |---|---|---|
+//! | GET | `/api/v1/health` | `{"status":"ok","t_s":…,"drones":n}` |
+//! | GET | `/api/v1/drones` | `[DroneState]` |
+//! | GET | `/api/v1/drones/{id}` | `DroneState` |
+//! | POST | `/api/v1/drones/{id}/commands` | `Command` → `CommandReply` |
+//! | POST | `/api/v1/swarm/commands` | `Command` (+ `"drones": [ids]`) → `CommandReply` |
+//! | GET | `/api/v1/scene` | `Scene` |
+//! | GET | `/api/v1/events` | `[Event]` (the last ones) |
+//! | POST | `/api/v1/sim/step` | `{"seconds": s}` → `{"t_s": …}` (lock-stepped servers) |
+//! | POST | `/api/v1/sim/faults` | `SimFault` → `{}` (simulated drones) |
+//! | GET | `/api/v1/ws` | WebSocket: `ServerMessage`s out, `ClientMessage`s in |
+//! | GET | `/api/v1/openapi.json` | this table as OpenAPI 3.1 |
+//!
+//! Errors are a 4xx with an [`ApiError`] body (`{"code": "...", "message": "..."}`); a refused
+//! request changes nothing. Security: with an access token set (always, when listening beyond
+//! loopback) every `/api/v1` route but `health` needs `Authorization: Bearer TOKEN` or
+//! `?token=TOKEN`; WebSocket upgrades from a page of another origin are refused; bodies and
+//! WebSocket messages are limited to [`MAX_MESSAGE_BYTES`].
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use axum::body::Bytes;
+use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
+use axum::extract::{DefaultBodyLimit, Path, Query, Request, State};
+use axum::http::{HeaderMap, StatusCode, header};
+use axum::middleware::{self, Next};
+use axum::response::{IntoResponse, Response};
+use axum::routing::{get, post};
+use axum::{Json, Router};
+use futures_util::{SinkExt, StreamExt};
+use serde::Deserialize;
+use swarmdeck_protocol::console::{
+    ApiError, ClientMessage, Command, ErrorCode, MAX_MESSAGE_BYTES, ServerMessage,
+};
+use tokio::sync::broadcast::error::RecvError;
+
+use crate::runtime::{Hub, Pace, SimFault};
+
+/// What the routes share.
+#[derive(Clone)]
+pub struct AppState {
+    hub: Hub,
+    token: Option<Arc<str>>,
+    web_dir: Option<PathBuf>,
+    /// Origins allowed to open the WebSocket besides the server's own.
+    allowed_origins: Arc<[String]>,
+}
+
+impl std::fmt::Debug for AppState {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("AppState")
+            .field("token", &self.token.as_ref().map(|_| "set"))
+            .field("web_dir", &self.web_dir)
+            .finish()
+    }
+}
+
+/// Settings of the API.
+#[derive(Debug, Clone, Default)]
+pub struct ApiConfig {
+    /// Access token; `None` = open (loopback only).
+    pub token: Option<String>,
+    /// The web console's files (`index.html`, `pkg/…`).
+    pub web_dir: Option<PathBuf>,
+    /// Extra origins allowed to open the WebSocket (e.g. `http://localhost:5173`).
+    pub allowed_origins: Vec<String>,
+}
+
+/// An error answer.
+#[derive(Debug)]
+pub struct Failure(pub ApiError);
+
+impl From<ApiError> for Failure {
+    fn from(e: ApiError) -> Self {
+        Self(e)
+    }
+}
+
+/// The HTTP status of an error code.
+pub fn status_of(code: ErrorCode) -> StatusCode {
+    match code {
+        ErrorCode::BadRequest | ErrorCode::InvalidValue => StatusCode::BAD_REQUEST,
+        ErrorCode::UnknownDrone | ErrorCode::NotFound => StatusCode::NOT_FOUND,
+        ErrorCode::OutsideGeofence => StatusCode::UNPROCESSABLE_ENTITY,
+        ErrorCode::InvalidState | ErrorCode::NotReplaying => StatusCode::CONFLICT,
+        ErrorCode::PayloadTooLarge => StatusCode::PAYLOAD_TOO_LARGE,
+        ErrorCode::Unauthorized => StatusCode::UNAUTHORIZED,
+        ErrorCode::ForbiddenOrigin => StatusCode::FORBIDDEN,
+    }
+}
+
+impl IntoResponse for Failure {
+    fn into_response(self) -> Response {
+        (status_of(self.0.code), Json(self.0)).into_response()
+    }
+}
+
+fn fail(code: ErrorCode, message: impl Into<String>) -> Failure {
+    Failure(ApiError::new(code, message))
+}
+
+/// Reads a JSON body of type `T`, refusing unknown fields, too-large bodies and bad JSON with
+/// typed errors.
+fn parse_json<T: serde::de::DeserializeOwned>(body: &[u8]) -> Result<T, Failure> {
+    if body.len() > MAX_MESSAGE_BYTES {
+        return Err(fail(
+            ErrorCode::PayloadTooLarge,
+            format!("body over {MAX_MESSAGE_BYTES} bytes"),
+        ));
+    }
+    serde_json::from_slice(body).map_err(|e| fail(ErrorCode::BadRequest, format!("bad JSON: {e}")))
+}
+
+/// A body, with the size limit turned into a typed error.
+async fn body_bytes(req: Request) -> Result<Bytes, Failure> {
+    axum::body::to_bytes(req.into_body(), MAX_MESSAGE_BYTES)
+        .await
+        .map_err(|_| {
+            fail(
+                ErrorCode::PayloadTooLarge,
+                format!("body over {MAX_MESSAGE_BYTES} bytes (or unreadable)"),
+            )
+        })
+}
+
+/// Splits a swarm command body into its selection and its command.
+pub fn parse_swarm_command(body: &[u8]) -> Result<(Option<Vec<u32>>, Command), Failure> {
+    let mut value: serde_json::Value = parse_json(body)?;
+    let drones = match value.as_object_mut() {
+        Some(map) => match map.remove("drones") {
+            None | Some(serde_json::Value::Null) => None,
+            Some(v) => Some(serde_json::from_value::<Vec<u32>>(v).map_err(|e| {
+                fail(
+                    ErrorCode::BadRequest,
+                    format!("\"drones\" must be a list of drone ids: {e}"),
+                )
+            })?),
+        },
+        None => {
+            return Err(fail(
+                ErrorCode::BadRequest,
+                "the body must be a JSON object",
+            ));
+        }
+    };
+    let command = serde_json::from_value(value)
+        .map_err(|e| fail(ErrorCode::BadRequest, format!("bad command: {e}")))?;
+    Ok((drones, command))
+}
+
+/// The router.
+pub fn router(hub: Hub, config: ApiConfig) -> Router {
+    let state = AppState {
+        hub,
+        token: config.token.map(Arc::from),
+        web_dir: config.web_dir,
+        allowed_origins: config.allowed_origins.into(),
+    };
+    let api = Router::new()
+        .route("/drones", get(drones))
+        .route("/drones/{id}", get(drone))
+        .route("/drones/{id}/commands", post(drone_command))
+        .route("/swarm/commands", post(swarm_command))
+        .route("/scene", get(scene))
+        .route("/events", get(events))
+        .route("/sim/step", post(sim_step))
+        .route("/sim/faults", post(sim_fault))
+        .route("/ws", get(ws))
+        .route("/openapi.json", get(openapi))
+        .route_layer(middleware::from_fn_with_state(state.clone(), auth))
+        .route("/health", get(health))
+        .fallback(api_not_found);
+    Router::new()
+        .nest("/api/v1", api)
+        .fallback(get(static_file))
+        .layer(DefaultBodyLimit::max(MAX_MESSAGE_BYTES))
+        .with_state(state)
+}
+
+#[derive(Debug, Deserialize)]
+struct TokenQuery {
+    token: Option<String>,
+}
+
+fn constant_time_eq(a: &[u8], b: &[u8]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
+}
+
+async fn auth(State(state): State<AppState>, req: Request, next: Next) -> Response {
+    let Some(token) = &state.token else {
+        return next.run(req).await;
+    };
+    let bearer = req
+        .headers()
+        .get(header::AUTHORIZATION)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.strip_prefix("Bearer "))
+        .map(str::to_owned);
+    let query = req
+        .uri()
+        .query()
+        .and_then(serde_urlencoded_token)
+        .or(bearer);
+    match query {
+        Some(t) if constant_time_eq(t.as_bytes(), token.as_bytes()) => next.run(req).await,
+        Some(_) => fail(ErrorCode::Unauthorized, "wrong access token").into_response(),
+        None => fail(
+            ErrorCode::Unauthorized,
+            "this server needs its access token: `Authorization: Bearer TOKEN` or `?token=TOKEN`",
+        )
+        .into_response(),
+    }
+}
+
+fn serde_urlencoded_token(query: &str) -> Option<String> {
+    let q: Query<TokenQuery> = Query::try_from_uri(&format!("/?{query}").parse().ok()?).ok()?;
+    q.0.token
+}
+
+async fn health(State(state): State<AppState>) -> impl IntoResponse {
+    let snap = state.hub.snapshot.borrow().clone();
+    Json(serde_json::json!({
+        "status": "ok",
+        "version": env!("CARGO_PKG_VERSION"),
+        "t_s": snap.t_s,
+        "drones": snap.drones.len(),
+        "pace": match state.hub.pace { Pace::Lockstep => "lockstep", Pace::RealTime { .. } => "realtime" },
+    }))
+}
+
+async fn drones(State(state): State<AppState>) -> impl IntoResponse {
+    let snap = state.hub.snapshot.borrow().clone();
+    Json(snap.drones.clone())
+}
+
+fn parse_id(id: &str) -> Result<u32, Failure> {
+    id.parse::<u32>().map_err(|_| {
+        fail(
+            ErrorCode::BadRequest,
+            format!("drone id {id:?} is not a number"),
+        )
+    })
+}
+
+async fn drone(State(state): State<AppState>, Path(id): Path<String>) -> Result<Response, Failure> {
+    let id = parse_id(&id)?;
+    let snap = state.hub.snapshot.borrow().clone();
+    snap.drones
+        .iter()
+        .find(|d| d.id == id)
+        .map(|d| Json(d.clone()).into_response())
+        .ok_or_else(|| fail(ErrorCode::UnknownDrone, format!("no drone with id {id}")))
+}
+
+async fn drone_command(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    req: Request,
+) -> Result<Response, Failure> {
+    let id = parse_id(&id)?;
+    let body = body_bytes(req).await?;
+    let command: Command = parse_json(&body)?;
+    let reply = state.hub.command(Some(vec![id]), command).await?;
+    Ok(Json(reply).into_response())
+}
+
+async fn swarm_command(State(state): State<AppState>, req: Request) -> Result<Response, Failure> {
+    let body = body_bytes(req).await?;
+    let (drones, command) = parse_swarm_command(&body)?;
+    let reply = state.hub.command(drones, command).await?;
+    Ok(Json(reply).into_response())
+}
+
+async fn scene(State(state): State<AppState>) -> impl IntoResponse {
+    Json(state.hub.scene.clone())
+}
+
+async fn events(State(state): State<AppState>) -> impl IntoResponse {
+    let events: Vec<_> = state
+        .hub
+        .recent_events
+        .lock()
+        .map(|e| e.iter().cloned().collect())
+        .unwrap_or_default();
+    Json(events)
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StepBody {
+    seconds: f64,
+}
+
+async fn sim_step(State(state): State<AppState>, req: Request) -> Result<Response, Failure> {
+    let body = body_bytes(req).await?;
+    let step: StepBody = parse_json(&body)?;
+    let t_s = state.hub.step(step.seconds).await?;
+    Ok(Json(serde_json::json!({ "t_s": t_s })).into_response())
+}
+
+async fn sim_fault(State(state): State<AppState>, req: Request) -> Result<Response, Failure> {
+    let body = body_bytes(req).await?;
+    let fault: SimFault = parse_json(&body)?;
+    state.hub.fault(fault).await?;
+    Ok(Json(serde_json::json!({})).into_response())
+}
+
+async fn api_not_found(req: Request) -> Failure {
+    fail(
+        ErrorCode::NotFound,
+        format!(
+            "no route {} {} (see /api/v1/openapi.json)",
+            req.method(),
+            req.uri().path()
+        ),
+    )
+}
+
+async fn openapi() -> impl IntoResponse {
+    (
+        [(header::CONTENT_TYPE, "application/json")],
+        crate::openapi::document(),
+    )
+}
+
+/// `true` if a WebSocket upgrade's `Origin` may connect: none (not a browser), the server's
+/// own host, or one of the allowed origins.
+fn origin_allowed(headers: &HeaderMap, allowed: &[String]) -> bool {
+    let Some(origin) = headers.get(header::ORIGIN).and_then(|v| v.to_str().ok()) else {
+        return true;
+    };
+    if allowed.iter().any(|a| a == origin) {
+        return true;
+    }
+    let host = headers.get(header::HOST).and_then(|v| v.to_str().ok());
+    let origin_host = origin
+        .strip_prefix("http://")
+        .or_else(|| origin.strip_prefix("https://"));
+    matches!((host, origin_host), (Some(h), Some(o)) if h.eq_ignore_ascii_case(o))
+}
+
+async fn ws(
+    State(state): State<AppState>,
+    headers: HeaderMap,
+    upgrade: WebSocketUpgrade,
+) -> Result<Response, Failure> {
+    if !origin_allowed(&headers, &state.allowed_origins) {
+        return Err(fail(
+            ErrorCode::ForbiddenOrigin,
+            "WebSocket from a page of another origin: refused",
+        ));
+    }
+    Ok(upgrade
+        .max_message_size(MAX_MESSAGE_BYTES)
+        .max_frame_size(MAX_MESSAGE_BYTES)
+        .on_upgrade(move |socket| client(socket, state.hub))
+        .into_response())
+}
+
+async fn client(socket: WebSocket, hub: Hub) {
+    let (mut tx, mut rx) = socket.split();
+    let mut telemetry = hub.telemetry.subscribe();
+    let mut events = hub.events.subscribe();
+    let hello = ServerMessage::Hello {
+        server_version: env!("CARGO_PKG_VERSION").to_owned(),
+        scene: hub.scene.clone(),
+        replay: None,
+        events: hub
+            .recent_events
+            .lock()
+            .map(|e| e.iter().cloned().collect())
+            .unwrap_or_default(),
+    };
+    let Ok(hello) = serde_json::to_string(&hello) else {
+        return;
+    };
+    if tx.send(Message::Text(hello.into())).await.is_err() {
+        return;
+    }
+    // Replies go through their own queue so a command never waits behind telemetry.
+    let (reply_tx, mut reply_rx) = tokio::sync::mpsc::channel::<String>(32);
+    loop {
+        tokio::select! {
+            frame = telemetry.recv() => match frame {
+                Ok(json) => {
+                    if tx.send(Message::Text(json.as_ref().into())).await.is_err() {
+                        break;
+                    }
+                }
+                // A slow client: the old frames are gone; carry on with the newest.
+                Err(RecvError::Lagged(_)) => continue,
+                Err(RecvError::Closed) => break,
+            },
+            event = events.recv() => match event {
+                Ok(json) => {
+                    if tx.send(Message::Text(json.as_ref().into())).await.is_err() {
+                        break;
+                    }
+                }
+                Err(RecvError::Lagged(_)) => continue,
+                Err(RecvError::Closed) => break,
+            },
+            reply = reply_rx.recv() => {
+                if let Some(json) = reply
+                    && tx.send(Message::Text(json.into())).await.is_err()
+                {
+                    break;
+                }
+            }
+            msg = rx.next() => match msg {
+                Some(Ok(Message::Text(text))) => {
+                    let hub = hub.clone();
+                    let reply_tx = reply_tx.clone();
+                    let text = text.to_string();
+                    tokio::spawn(async move {
+                        let reply = answer(&hub, &text).await;
+                        if let Ok(json) = serde_json::to_string(&reply) {
+                            let _ = reply_tx.send(json).await;
+                        }
+                    });
+                }
+                Some(Ok(Message::Binary(_))) => {
+                    let reply = ServerMessage::Reply {
+                        request: 0,
+                        ok: None,
+                        error: Some(ApiError::new(ErrorCode::BadRequest, "binary messages are not understood: send JSON text")),
+                    };
+                    if let Ok(json) = serde_json::to_string(&reply)
+                        && tx.send(Message::Text(json.into())).await.is_err()
+                    {
+                        break;
+                    }
+                }
+                Some(Ok(Message::Close(_))) | None | Some(Err(_)) => break,
+                Some(Ok(_)) => {}
+            },
+        }
+    }
+}
+
+/// The answer to one client message.
+async fn answer(hub: &Hub, text: &str) -> ServerMessage {
+    let msg: ClientMessage = match serde_json::from_str(text) {
+        Ok(m) => m,
+        Err(e) => {
+            // Echo the request id if there is one, so the client can match the error.
+            let request = serde_json::from_str::<serde_json::Value>(text)
+                .ok()
+                .and_then(|v| v.get("request").and_then(|r| r.as_u64()))
+                .unwrap_or(0);
+            return ServerMessage::Reply {
+                request,
+                ok: None,
+                error: Some(ApiError::new(
+                    ErrorCode::BadRequest,
+                    format!("bad message: {e}"),
+                )),
+            };
+        }
+    };
+    match msg {
+        ClientMessage::Command {
+            request,
+            drones,
+            command,
+        } => match hub.command(drones, command).await {
+            Ok(r) => ServerMessage::Reply {
+                request,
+                ok: Some(r),
+                error: None,
+            },
+            Err(e) => ServerMessage::Reply {
+                request,
+                ok: None,
+                error: Some(e),
+            },
+        },
+        ClientMessage::Replay { request, .. } => ServerMessage::Reply {
+            request,
+            ok: None,
+            error: Some(ApiError::new(
+                ErrorCode::NotReplaying,
+                "this server is not replaying a recording",
+            )),
+        },
+    }
+}
+
+const NOT_BUILT: &str = "<!doctype html><meta charset=utf-8><title>Swarmdeck</title>\
+<h1>Swarmdeck</h1><p>The web console is not built. Run <code>cargo xtask run</code> \
+(it builds the console and starts the server), or pass <code>--web-dir DIR</code>.</p>\
+<p>The API is at <a href=/api/v1/openapi.json>/api/v1/openapi.json</a>.</p>";
+
+fn content_type(path: &str) -> &'static str {
+    match path.rsplit('.').next() {
+        Some("html") => "text/html; charset=utf-8",
+        Some("js") => "text/javascript",
+        Some("wasm") => "application/wasm",
+        Some("css") => "text/css",
+        Some("png") => "image/png",
+        Some("svg") => "image/svg+xml",
+        Some("json") => "application/json",
+        Some("ico") => "image/x-icon",
+        _ => "application/octet-stream",
+    }
+}
+
+async fn static_file(State(state): State<AppState>, req: Request) -> Response {
+    let path = req.uri().path().trim_start_matches('/');
+    let path = if path.is_empty() { "index.html" } else { path };
+    let safe = !path.contains("..") && !path.starts_with('/') && !path.contains('\\');
+    let Some(dir) = state.web_dir.as_ref().filter(|_| safe) else {
+        return if path == "index.html" {
+            (
+                [(header::CONTENT_TYPE, "text/html; charset=utf-8")],
+                NOT_BUILT,
+            )
+                .into_response()
+        } else {
+            (StatusCode::NOT_FOUND, "not found").into_response()
+        };
+    };
+    match tokio::fs::read(dir.join(path)).await {
+        Ok(bytes) => (
+            [
+                (header::CONTENT_TYPE, content_type(path)),
+                (header::CACHE_CONTROL, "no-cache"),
+            ],
+            bytes,
+        )
+            .into_response(),
+        Err(_) if path == "index.html" => (
+            [(header::CONTENT_TYPE, "text/html; charset=utf-8")],
+            NOT_BUILT,
+        )
+            .into_response(),
+        Err(_) => (StatusCode::NOT_FOUND, "not found").into_response(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn swarm_bodies_split_into_selection_and_command() {
+        let (d, c) = parse_swarm_command(br#"{"type":"land","drones":[1,2]}"#).unwrap();
+        assert_eq!(d, Some(vec![1, 2]));
+        assert_eq!(c, Command::Land {});
+        assert!(parse_swarm_command(br#"{"type":"land","drones":"all"}"#).is_err());
+        assert!(parse_swarm_command(br#"[1]"#).is_err());
+        assert!(parse_swarm_command(br#"{"type":"land","extra":1}"#).is_err());
+    }
+
+    #[test]
+    fn origins_are_checked_against_the_host() {
+        let mut h = HeaderMap::new();
+        assert!(origin_allowed(&h, &[]));
+        h.insert(header::HOST, "127.0.0.1:8080".parse().unwrap());
+        h.insert(header::ORIGIN, "http://127.0.0.1:8080".parse().unwrap());
+        assert!(origin_allowed(&h, &[]));
+        h.insert(header::ORIGIN, "http://evil.example".parse().unwrap());
+        assert!(!origin_allowed(&h, &[]));
+        assert!(origin_allowed(&h, &["http://evil.example".to_owned()]));
+    }
+}

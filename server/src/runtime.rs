@@ -1,0 +1,909 @@
+//! The mission runtime: one task that owns the simulated swarm (or, later, the links), the
+//! radio scheduler and the swarm manager, and runs them in fixed control periods.
+//!
+//! Each period (1 / [`RuntimeConfig::control_hz`] of flight time):
+//! 1. what each drone reports becomes the manager's [`Observed`] input;
+//! 2. the manager's actions become CRTP packets for the radio scheduler: queued commands
+//!    (arm, take-off, land, stop, notify-setpoint-stop, recover) and streamed full-state
+//!    setpoints;
+//! 3. the scheduler's transmissions go out on the link until the period's end. On the `sim`
+//!    link the far end is [`WorldRadio`]: the simulated drones, reached only through CRTP
+//!    bytes on the simulated radio, the world stepped to the medium's clock;
+//! 4. at [`RuntimeConfig::telemetry_hz`] a telemetry frame is published to the WebSocket
+//!    clients (serialised once, shared), to the snapshot `GET /drones` reads, and to the
+//!    recorder.
+//!
+//! Time: in [`Pace::RealTime`] the periods are paced to the wall clock (times a scale); in
+//! [`Pace::Lockstep`] flight time only moves when asked ([`Request::Step`]): scripts and
+//! tests get the same run for the same inputs, as fast as the machine goes.
+//!
+//! Telemetry of simulated drones is read from their flight code in-process (state, estimate,
+//! setpoint, force estimate, battery sensor); link quality and link loss come from the radio
+//! exchanges. Poses reach the simulated drones from the simulator's own mocap model, as
+//! ext-pose CRTP packets.
+
+use std::collections::VecDeque;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use swarmdeck_firmware::{FlightState, Params, Quat};
+use swarmdeck_protocol::commander::{FullState, MetaCommand, Setpoint as WireSetpoint};
+use swarmdeck_protocol::console::{
+    Aabb, ApiError, Command, CommandReply, DroneState, ErrorCode, Event, EventKind, FlightStatus,
+    Scene, ServerMessage, Severity, TelemetryFrame,
+};
+use swarmdeck_protocol::high_level::{HighLevel, TakeoffLand};
+use swarmdeck_protocol::supervisor::SupervisorCommand;
+use swarmdeck_protocol::{Downlink, RawPacket, Uplink};
+use swarmdeck_sim::radio::{LinkConditions, RadioAddress as SimAddress, RadioConfig};
+use swarmdeck_sim::{DroneSpawn, MocapLink, World, WorldConfig};
+use tokio::sync::{broadcast, mpsc, oneshot, watch};
+
+use crate::link::sim::{SimChannel, SimLink};
+use crate::link::sim_world::WorldRadio;
+use crate::link::{DataRate, Delivery, Link, RadioAddress};
+use crate::radio_scheduler::{RadioScheduler, SchedulerConfig, Target};
+use crate::swarm::{Action, Observed, SwarmConfig, SwarmManager};
+
+/// How flight time relates to the wall clock.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Pace {
+    /// Paced to the wall clock, times `scale` (1 = real time).
+    RealTime {
+        /// Flight seconds per wall second.
+        scale: f64,
+    },
+    /// Flight time moves only on [`Request::Step`].
+    Lockstep,
+}
+
+/// Settings of the runtime.
+#[derive(Debug, Clone)]
+pub struct RuntimeConfig {
+    /// Simulated drones.
+    pub drones: usize,
+    /// Simulator seed.
+    pub seed: u64,
+    /// Grid spacing of the drones on the floor [m].
+    pub spacing_m: f32,
+    /// The manager's settings (geofence and all).
+    pub swarm: SwarmConfig,
+    /// Obstacles of the scene.
+    pub obstacles: Vec<Aabb>,
+    /// Pacing.
+    pub pace: Pace,
+    /// Control periods per second [Hz] (setpoint streaming rate).
+    pub control_hz: f64,
+    /// Telemetry frames per second [Hz].
+    pub telemetry_hz: f64,
+    /// A drone whose radio has not acknowledged anything for this long is "link lost" [s].
+    pub link_timeout_s: f64,
+    /// Events kept for new clients.
+    pub event_history: usize,
+}
+
+impl Default for RuntimeConfig {
+    fn default() -> Self {
+        Self {
+            drones: 8,
+            seed: 1,
+            spacing_m: 0.6,
+            swarm: SwarmConfig::default(),
+            obstacles: Vec::new(),
+            pace: Pace::RealTime { scale: 1.0 },
+            control_hz: 50.0,
+            telemetry_hz: 30.0,
+            link_timeout_s: 0.5,
+            event_history: 200,
+        }
+    }
+}
+
+/// Most simulated drones one runtime runs.
+pub const MAX_SIM_DRONES: usize = 2000;
+
+/// Why the runtime could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum RuntimeError {
+    /// A setting out of range.
+    #[error("{0}")]
+    Config(String),
+    /// The simulator refused its configuration.
+    #[error("simulator: {0}")]
+    Sim(String),
+}
+
+/// Fault injection into the simulator (sim link only), for tests and drills.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimFault {
+    /// The drone.
+    pub drone: u32,
+    /// Take the drone out of radio range (`true`) or back (`false`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub link_lost: Option<bool>,
+    /// Hide the drone from the mocap (`true`) or show it again.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mocap_lost: Option<bool>,
+    /// Battery voltage offset, to drill low-battery behaviour [V] (negative: lower).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub battery_offset_v: Option<f32>,
+}
+
+/// What the API asks of the runtime.
+#[derive(Debug)]
+pub enum Request {
+    /// A command for a selection (all when `None`).
+    Command {
+        /// The selection.
+        drones: Option<Vec<u32>>,
+        /// The command.
+        command: Command,
+        /// The answer.
+        reply: oneshot::Sender<Result<CommandReply, ApiError>>,
+    },
+    /// Lockstep only: run `seconds` of flight time, answer the flight time reached [s].
+    Step {
+        /// How long [s].
+        seconds: f64,
+        /// The answer.
+        reply: oneshot::Sender<Result<f64, ApiError>>,
+    },
+    /// Simulator truth, for tests that check outcomes in the world itself.
+    Truth {
+        /// The answer.
+        reply: oneshot::Sender<Vec<Truth>>,
+    },
+    /// Inject a fault into the simulator.
+    Fault {
+        /// The fault.
+        fault: SimFault,
+        /// The answer.
+        reply: oneshot::Sender<Result<(), ApiError>>,
+    },
+}
+
+/// One simulated drone as the simulator knows it (not as it reports itself).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Truth {
+    /// Flight time [s].
+    pub t_s: f64,
+    /// Position (world) [m].
+    pub position_m: [f32; 3],
+    /// Velocity (world) [m/s].
+    pub velocity_m_s: [f32; 3],
+    /// Any motor driven.
+    pub motors_on: bool,
+}
+
+/// The state the API reads without asking the runtime.
+#[derive(Debug, Clone, Default)]
+pub struct Snapshot {
+    /// Flight time [s].
+    pub t_s: f64,
+    /// Every drone.
+    pub drones: Vec<DroneState>,
+}
+
+/// What the runtime shares with the API.
+#[derive(Debug, Clone)]
+pub struct Hub {
+    /// Requests to the runtime.
+    pub requests: mpsc::Sender<Request>,
+    /// The latest snapshot.
+    pub snapshot: watch::Receiver<Arc<Snapshot>>,
+    /// Telemetry frames, serialised as [`ServerMessage::Telemetry`] JSON (slow receivers lose
+    /// old frames: the channel keeps only the newest few).
+    pub telemetry: broadcast::Sender<Arc<str>>,
+    /// Events, serialised as [`ServerMessage::Event`] JSON.
+    pub events: broadcast::Sender<Arc<str>>,
+    /// The last events, for new clients.
+    pub recent_events: Arc<Mutex<VecDeque<Event>>>,
+    /// The static scene.
+    pub scene: Scene,
+    /// The pacing.
+    pub pace: Pace,
+}
+
+/// Telemetry frames buffered per WebSocket client before old ones are dropped.
+pub const TELEMETRY_BUFFER: usize = 4;
+/// Events buffered per client.
+pub const EVENT_BUFFER: usize = 1024;
+
+impl Hub {
+    /// Sends a command and waits for its answer.
+    pub async fn command(
+        &self,
+        drones: Option<Vec<u32>>,
+        command: Command,
+    ) -> Result<CommandReply, ApiError> {
+        let (tx, rx) = oneshot::channel();
+        self.requests
+            .send(Request::Command {
+                drones,
+                command,
+                reply: tx,
+            })
+            .await
+            .map_err(|_| stopped())?;
+        rx.await.map_err(|_| stopped())?
+    }
+
+    /// Lockstep: runs `seconds` of flight time.
+    pub async fn step(&self, seconds: f64) -> Result<f64, ApiError> {
+        let (tx, rx) = oneshot::channel();
+        self.requests
+            .send(Request::Step { seconds, reply: tx })
+            .await
+            .map_err(|_| stopped())?;
+        rx.await.map_err(|_| stopped())?
+    }
+
+    /// Simulator truth of every drone.
+    pub async fn truth(&self) -> Result<Vec<Truth>, ApiError> {
+        let (tx, rx) = oneshot::channel();
+        self.requests
+            .send(Request::Truth { reply: tx })
+            .await
+            .map_err(|_| stopped())?;
+        rx.await.map_err(|_| stopped())
+    }
+
+    /// Injects a simulator fault.
+    pub async fn fault(&self, fault: SimFault) -> Result<(), ApiError> {
+        let (tx, rx) = oneshot::channel();
+        self.requests
+            .send(Request::Fault { fault, reply: tx })
+            .await
+            .map_err(|_| stopped())?;
+        rx.await.map_err(|_| stopped())?
+    }
+}
+
+fn stopped() -> ApiError {
+    ApiError::new(ErrorCode::InvalidState, "the flight runtime has stopped")
+}
+
+/// The simulated swarm on the simulated radio.
+struct SimBackend {
+    link: SimLink<WorldRadio>,
+    scheduler: RadioScheduler,
+    addresses: Vec<RadioAddress>,
+    battery_offset_v: Vec<f32>,
+    /// Downlink packets that were not understood (counted, dropped).
+    unknown_downlink: u64,
+}
+
+impl SimBackend {
+    fn new(config: &RuntimeConfig) -> Result<Self, RuntimeError> {
+        let n = config.drones;
+        let cols = (n as f64).sqrt().ceil() as usize;
+        let spawns: Vec<DroneSpawn> = (0..n)
+            .map(|i| {
+                let (r, c) = (i / cols, i % cols);
+                let x = (c as f32 - (cols as f32 - 1.0) / 2.0) * config.spacing_m;
+                let y = (r as f32 - ((n.div_ceil(cols)) as f32 - 1.0) / 2.0) * config.spacing_m;
+                DroneSpawn::on_ground(x, y).with_params(Params::full())
+            })
+            .collect();
+        let world_config = WorldConfig {
+            seed: config.seed,
+            ..WorldConfig::default()
+        };
+        let mut world =
+            World::new(world_config, &spawns).map_err(|e| RuntimeError::Sim(e.to_string()))?;
+        world.set_mocap_link(MocapLink::Crtp);
+        let radio = WorldRadio::new(world, RadioConfig::default())
+            .map_err(|e| RuntimeError::Sim(e.to_string()))?;
+        let link = SimLink::new(
+            radio,
+            SimChannel {
+                channel: 80,
+                rate: DataRate::Mbps2,
+            },
+        );
+        let mut scheduler = RadioScheduler::new(SchedulerConfig::default())
+            .map_err(|e| RuntimeError::Config(e.to_string()))?;
+        let addresses: Vec<RadioAddress> = (0..n).map(WorldRadio::address).collect();
+        for &a in &addresses {
+            scheduler
+                .add_drone(a)
+                .map_err(|e| RuntimeError::Config(e.to_string()))?;
+        }
+        Ok(Self {
+            link,
+            scheduler,
+            addresses,
+            battery_offset_v: vec![0.0; n],
+            unknown_downlink: 0,
+        })
+    }
+
+    fn world(&mut self) -> &World {
+        self.link.radio_mut().world()
+    }
+
+    fn now_us(&mut self) -> u64 {
+        self.link.radio_mut().radio().now_us()
+    }
+
+    /// Runs the radio until flight time `end_us`; returns the downlink packets that came back.
+    async fn run_until(&mut self, end_us: u64, downlink: &mut Vec<(usize, RawPacket)>) {
+        loop {
+            let now = self.now_us();
+            if now >= end_us {
+                break;
+            }
+            let Some(tx) = self.scheduler.next(now) else {
+                let next = self
+                    .scheduler
+                    .next_event_us(now)
+                    .unwrap_or(end_us)
+                    .clamp(now + 1, end_us);
+                self.link.radio_mut().advance_to(next);
+                continue;
+            };
+            let delivery = match tx.target {
+                Target::Broadcast => match self.link.broadcast(tx.packet).await {
+                    Ok(()) => Delivery::Sent,
+                    Err(_) => Delivery::Lost { retries: 0 },
+                },
+                Target::Unicast(to) => match self.link.send(to, tx.packet).await {
+                    Ok(d) => d,
+                    Err(_) => Delivery::Lost { retries: 0 },
+                },
+            };
+            let done = self.now_us();
+            if let Some((addr, packet)) = self.scheduler.complete(tx.ticket, delivery, done)
+                && let Some(i) = self.addresses.iter().position(|&a| a == addr)
+            {
+                downlink.push((i, packet));
+            }
+        }
+    }
+
+    fn send(&mut self, i: usize, action: &Action) {
+        let Some(&addr) = self.addresses.get(i) else {
+            return;
+        };
+        let packets: Vec<Uplink> = match action {
+            Action::Takeoff { height_m } => vec![
+                Uplink::Supervisor(SupervisorCommand::Arm(true)),
+                Uplink::HighLevel(HighLevel::Takeoff(TakeoffLand {
+                    group_mask: 0,
+                    height_m: *height_m,
+                    yaw_rad: 0.0,
+                    use_current_yaw: true,
+                    duration_s: 2.0,
+                })),
+            ],
+            Action::Land => vec![Uplink::HighLevel(HighLevel::Land(TakeoffLand {
+                group_mask: 0,
+                height_m: 0.0,
+                yaw_rad: 0.0,
+                use_current_yaw: true,
+                duration_s: 2.0,
+            }))],
+            Action::EmergencyStop => vec![Uplink::Supervisor(SupervisorCommand::EmergencyStop)],
+            Action::Reset => vec![Uplink::Supervisor(SupervisorCommand::Recover)],
+            Action::StopStreaming => vec![Uplink::Meta(MetaCommand::NotifySetpointsStop {
+                remain_valid_ms: 0,
+            })],
+            Action::Setpoint(p) => {
+                let half = p.yaw_rad * 0.5;
+                let quat = [0.0, 0.0, half.sin(), half.cos()];
+                let fs = FullState::from_si(
+                    p.position_m,
+                    p.velocity_m_s,
+                    p.acceleration_m_s2,
+                    quat,
+                    [0.0; 3],
+                );
+                let packet = Uplink::Setpoint(WireSetpoint::FullState(fs)).encode();
+                // A streamed setpoint replaces the previous one; nothing to queue.
+                let _ = self.scheduler.set_setpoint(addr, packet);
+                return;
+            }
+        };
+        if matches!(
+            action,
+            Action::EmergencyStop | Action::StopStreaming | Action::Land
+        ) {
+            // A newer order makes the undelivered setpoint moot.
+            let _ = self.scheduler.clear_setpoint(addr);
+        }
+        for p in packets {
+            // A full queue means the link is gone; the drone's watchdogs take over.
+            let _ = self.scheduler.queue_command(addr, p.encode());
+        }
+    }
+
+    fn observe(&mut self, i: usize, link_timeout_us: u64) -> (Observed, DroneState) {
+        let now = self.now_us();
+        let addr = self.addresses[i];
+        let metrics = self.scheduler.metrics(addr).cloned().unwrap_or_default();
+        let offset = self.battery_offset_v[i];
+        let world = self.link.radio_mut().world();
+        let (fw_t, state) = match world.firmware(i) {
+            Some(fw) => (fw.telemetry(), fw.state()),
+            None => (Default::default(), FlightState::Idle),
+        };
+        let power = world
+            .last_tick_input(i)
+            .map(|t| t.power)
+            .unwrap_or_default();
+        let position_m = world
+            .crtp(i)
+            .map(|c| c.reported_position_m().to_array())
+            .unwrap_or_default();
+        let link_ok = metrics
+            .last_ack_us
+            .is_some_and(|t| now.saturating_sub(t) <= link_timeout_us);
+        let mocap_ok = fw_t.pose_age_ticks < 100;
+        let q: Quat = fw_t.world_from_body;
+        let yaw = q.to_euler_zyx().2;
+        let status = if !link_ok && metrics.unicast_sent > 0 {
+            FlightStatus::Unreachable
+        } else {
+            flight_status(state)
+        };
+        let battery_v = power.battery_v + offset;
+        let observed = Observed {
+            position_m,
+            yaw_rad: yaw,
+            status: flight_status(state),
+            battery_v,
+            mocap_ok,
+            link_ok: link_ok || metrics.unicast_sent == 0,
+        };
+        let drone = DroneState {
+            id: i as u32,
+            name: format!("cf{i}"),
+            status,
+            activity: Default::default(),
+            position_m,
+            velocity_m_s: fw_t.velocity_m_s.to_array(),
+            attitude_wxyz: [q.w, q.x, q.y, q.z],
+            setpoint_m: fw_t.setpoint_raw_m.to_array(),
+            force_n: fw_t.force_estimate_n.to_array(),
+            thrust_n: fw_t.thrust_n,
+            battery_v,
+            current_a: power.current_a,
+            link_quality_pct: metrics.link_quality_pct.map(|q| q as f32),
+            mocap_ok,
+            waypoint_index: None,
+        };
+        (observed, drone)
+    }
+
+    fn fault(&mut self, f: &SimFault) -> Result<(), ApiError> {
+        let i = f.drone as usize;
+        if i >= self.addresses.len() {
+            return Err(ApiError::new(
+                ErrorCode::UnknownDrone,
+                format!("no drone with id {}", f.drone),
+            ));
+        }
+        if let Some(v) = f.battery_offset_v
+            && !(v.is_finite() && v.abs() <= 2.0)
+        {
+            return Err(ApiError::new(
+                ErrorCode::InvalidValue,
+                "battery_offset_v must be within ±2 V",
+            ));
+        }
+        if let Some(lost) = f.link_lost {
+            let addr = SimAddress::from_bytes(self.addresses[i].0);
+            let cond = LinkConditions {
+                in_range: !lost,
+                ..LinkConditions::default()
+            };
+            self.link
+                .radio_mut()
+                .radio_mut()
+                .set_link(addr, cond)
+                .map_err(|e| ApiError::new(ErrorCode::InvalidState, e.to_string()))?;
+        }
+        if let Some(lost) = f.mocap_lost {
+            self.link
+                .radio_mut()
+                .world_mut()
+                .set_mocap_occluded(i, lost)
+                .map_err(|e| ApiError::new(ErrorCode::InvalidState, e.to_string()))?;
+        }
+        if let Some(v) = f.battery_offset_v {
+            self.battery_offset_v[i] = v;
+        }
+        Ok(())
+    }
+}
+
+/// The console's name for a firmware state.
+pub fn flight_status(state: FlightState) -> FlightStatus {
+    match state {
+        FlightState::Idle => FlightStatus::Idle,
+        FlightState::TakingOff => FlightStatus::TakingOff,
+        FlightState::Flying => FlightStatus::Flying,
+        FlightState::Landing => FlightStatus::Landing,
+        FlightState::Landed => FlightStatus::Landed,
+        FlightState::CollisionReaction => FlightStatus::CollisionReaction,
+        FlightState::FailsafeDescent => FlightStatus::FailsafeDescent,
+        FlightState::EmergencyStop => FlightStatus::EmergencyStop,
+    }
+}
+
+/// Something that wants every frame, command and event (the recorder).
+pub trait Observer: Send {
+    /// A telemetry frame.
+    fn telemetry(&mut self, frame: &TelemetryFrame);
+    /// An accepted command.
+    fn command(&mut self, t_s: f64, drones: &[u32], command: &Command);
+    /// An event.
+    fn event(&mut self, event: &Event);
+}
+
+/// The runtime: build it with [`Runtime::new`], take its [`Hub`], then `run` it in a task.
+pub struct Runtime {
+    config: RuntimeConfig,
+    backend: SimBackend,
+    manager: SwarmManager,
+    requests: mpsc::Receiver<Request>,
+    snapshot: watch::Sender<Arc<Snapshot>>,
+    hub: Hub,
+    observers: Vec<Box<dyn Observer>>,
+    t_s: f64,
+    next_telemetry_s: f64,
+    seq: u64,
+    observed: Vec<Observed>,
+    states: Vec<DroneState>,
+}
+
+impl std::fmt::Debug for Runtime {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Runtime")
+            .field("drones", &self.config.drones)
+            .field("t_s", &self.t_s)
+            .finish()
+    }
+}
+
+fn wall_us() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_micros() as u64)
+        .unwrap_or(0)
+}
+
+impl Runtime {
+    /// Builds the simulated swarm and the manager.
+    pub fn new(config: RuntimeConfig) -> Result<Self, RuntimeError> {
+        if config.drones == 0 || config.drones > MAX_SIM_DRONES {
+            return Err(RuntimeError::Config(format!(
+                "--drones {}: must be between 1 and {MAX_SIM_DRONES}",
+                config.drones
+            )));
+        }
+        for (name, hz) in [
+            ("control", config.control_hz),
+            ("telemetry", config.telemetry_hz),
+        ] {
+            if !(hz.is_finite() && (1.0..=500.0).contains(&hz)) {
+                return Err(RuntimeError::Config(format!(
+                    "{name} rate {hz} Hz: must be between 1 and 500 Hz"
+                )));
+            }
+        }
+        if let Pace::RealTime { scale } = config.pace
+            && !(scale.is_finite() && scale > 0.0 && scale <= 100.0)
+        {
+            return Err(RuntimeError::Config(format!(
+                "time scale {scale}: must be in (0, 100]"
+            )));
+        }
+        let g = config.swarm.geofence;
+        if !(0..3)
+            .all(|k| g.min_m[k].is_finite() && g.max_m[k].is_finite() && g.min_m[k] < g.max_m[k])
+        {
+            return Err(RuntimeError::Config(format!(
+                "geofence {g:?}: min must be below max"
+            )));
+        }
+        let backend = SimBackend::new(&config)?;
+        let ids: Vec<u32> = (0..config.drones as u32).collect();
+        let manager = SwarmManager::new(config.swarm.clone(), &ids);
+        let (req_tx, req_rx) = mpsc::channel(256);
+        let (snap_tx, snap_rx) = watch::channel(Arc::new(Snapshot::default()));
+        let (tel_tx, _) = broadcast::channel(TELEMETRY_BUFFER);
+        let (ev_tx, _) = broadcast::channel(EVENT_BUFFER);
+        let scene = Scene {
+            geofence: config.swarm.geofence,
+            obstacles: config.obstacles.clone(),
+            manual_speed_m_s: config.swarm.manual_speed_m_s,
+        };
+        let hub = Hub {
+            requests: req_tx,
+            snapshot: snap_rx,
+            telemetry: tel_tx,
+            events: ev_tx,
+            recent_events: Arc::new(Mutex::new(VecDeque::new())),
+            scene,
+            pace: config.pace,
+        };
+        let mut rt = Self {
+            manager,
+            backend,
+            requests: req_rx,
+            snapshot: snap_tx,
+            hub,
+            observers: Vec::new(),
+            t_s: 0.0,
+            next_telemetry_s: 0.0,
+            seq: 0,
+            observed: Vec::new(),
+            states: Vec::new(),
+            config,
+        };
+        rt.observe_all();
+        rt.publish_snapshot();
+        Ok(rt)
+    }
+
+    /// The handle the API uses.
+    pub fn hub(&self) -> Hub {
+        self.hub.clone()
+    }
+
+    /// Adds an observer (the recorder).
+    pub fn add_observer(&mut self, observer: Box<dyn Observer>) {
+        self.observers.push(observer);
+    }
+
+    /// Flight time [s].
+    pub fn time_s(&self) -> f64 {
+        self.t_s
+    }
+
+    /// The simulated world (for tests that check the outcome in simulator truth).
+    pub fn world(&mut self) -> &World {
+        self.backend.world()
+    }
+
+    fn period_s(&self) -> f64 {
+        1.0 / self.config.control_hz
+    }
+
+    fn observe_all(&mut self) {
+        let timeout_us = (self.config.link_timeout_s * 1e6) as u64;
+        let n = self.config.drones;
+        self.observed.clear();
+        self.states.clear();
+        for i in 0..n {
+            let (o, mut s) = self.backend.observe(i, timeout_us);
+            if let Some((activity, setpoint, wp)) = self.manager.view(i) {
+                s.activity = activity;
+                if !matches!(activity, swarmdeck_protocol::console::Activity::Idle) {
+                    s.setpoint_m = setpoint;
+                }
+                s.waypoint_index = wp;
+            }
+            self.observed.push(o);
+            self.states.push(s);
+        }
+    }
+
+    fn publish_snapshot(&mut self) {
+        let snap = Snapshot {
+            t_s: self.t_s,
+            drones: self.states.clone(),
+        };
+        self.snapshot.send_replace(Arc::new(snap));
+    }
+
+    fn publish_events(&mut self) {
+        for event in self.manager.drain_events() {
+            for o in &mut self.observers {
+                o.event(&event);
+            }
+            let msg = ServerMessage::Event {
+                event: event.clone(),
+            };
+            if let Ok(json) = serde_json::to_string(&msg) {
+                let _ = self.hub.events.send(Arc::from(json));
+            }
+            if let Ok(mut recent) = self.hub.recent_events.lock() {
+                recent.push_back(event);
+                while recent.len() > self.config.event_history {
+                    recent.pop_front();
+                }
+            }
+        }
+    }
+
+    /// Runs one control period.
+    pub async fn run_period(&mut self) {
+        let dt = self.period_s();
+        let actions = self.manager.update(self.t_s, dt, &self.observed);
+        for (i, a) in &actions {
+            self.backend.send(*i, a);
+        }
+        self.t_s += dt;
+        let end_us = (self.t_s * 1e6).round() as u64;
+        let mut downlink = Vec::new();
+        self.backend.run_until(end_us, &mut downlink).await;
+        for (i, packet) in downlink {
+            self.downlink(i, &packet);
+        }
+        self.observe_all();
+        if self.t_s + 1e-9 >= self.next_telemetry_s {
+            self.next_telemetry_s += 1.0 / self.config.telemetry_hz;
+            if self.next_telemetry_s < self.t_s {
+                self.next_telemetry_s = self.t_s + 1.0 / self.config.telemetry_hz;
+            }
+            self.publish_telemetry();
+        }
+        self.publish_events();
+        self.publish_snapshot();
+    }
+
+    fn downlink(&mut self, i: usize, packet: &RawPacket) {
+        match Downlink::decode(packet) {
+            Ok(Downlink::HighLevel(reply)) if reply.errno != 0 => {
+                let id = i as u32;
+                let event = Event {
+                    t_s: self.t_s,
+                    drone: Some(id),
+                    kind: EventKind::CommandRejected,
+                    severity: Severity::Warning,
+                    message: format!(
+                        "drone {id} refused high-level command {} (errno {})",
+                        reply.command, reply.errno
+                    ),
+                };
+                self.manager_event(event);
+            }
+            Ok(_) => {}
+            Err(_) => self.backend.unknown_downlink += 1,
+        }
+    }
+
+    fn manager_event(&mut self, event: Event) {
+        for o in &mut self.observers {
+            o.event(&event);
+        }
+        let msg = ServerMessage::Event {
+            event: event.clone(),
+        };
+        if let Ok(json) = serde_json::to_string(&msg) {
+            let _ = self.hub.events.send(Arc::from(json));
+        }
+        if let Ok(mut recent) = self.hub.recent_events.lock() {
+            recent.push_back(event);
+        }
+    }
+
+    fn publish_telemetry(&mut self) {
+        let frame = TelemetryFrame {
+            seq: self.seq,
+            t_s: self.t_s,
+            wall_us: wall_us(),
+            drones: self.states.clone(),
+        };
+        self.seq += 1;
+        for o in &mut self.observers {
+            o.telemetry(&frame);
+        }
+        // Serialise only when someone listens.
+        if self.hub.telemetry.receiver_count() > 0 {
+            let msg = ServerMessage::Telemetry { frame };
+            if let Ok(json) = serde_json::to_string(&msg) {
+                let _ = self.hub.telemetry.send(Arc::from(json));
+            }
+        }
+    }
+
+    fn handle(
+        &mut self,
+        request: Request,
+    ) -> Option<(f64, oneshot::Sender<Result<f64, ApiError>>)> {
+        match request {
+            Request::Command {
+                drones,
+                command,
+                reply,
+            } => {
+                let result = self.manager.command(self.t_s, drones.as_deref(), &command);
+                if let Ok(r) = &result {
+                    for o in &mut self.observers {
+                        o.command(self.t_s, &r.drones, &command);
+                    }
+                }
+                let _ = reply.send(result);
+                self.publish_events();
+                None
+            }
+            Request::Truth { reply } => {
+                let t_s = self.t_s;
+                let world = self.backend.world();
+                let truth = (0..world.drone_count())
+                    .filter_map(|i| world.ground_truth(i))
+                    .map(|g| Truth {
+                        t_s,
+                        position_m: g.position_m.to_array(),
+                        velocity_m_s: g.velocity_m_s.to_array(),
+                        motors_on: g.motor_pwm.iter().any(|&p| p > 0),
+                    })
+                    .collect();
+                let _ = reply.send(truth);
+                None
+            }
+            Request::Fault { fault, reply } => {
+                let _ = reply.send(self.backend.fault(&fault));
+                None
+            }
+            Request::Step { seconds, reply } => {
+                if self.config.pace != Pace::Lockstep {
+                    let _ = reply.send(Err(ApiError::new(
+                        ErrorCode::InvalidState,
+                        "stepping needs a lock-stepped server (--pace lockstep)",
+                    )));
+                    return None;
+                }
+                if !(seconds.is_finite() && seconds > 0.0 && seconds <= 600.0) {
+                    let _ = reply.send(Err(ApiError::new(
+                        ErrorCode::InvalidValue,
+                        "seconds must be in (0, 600]",
+                    )));
+                    return None;
+                }
+                Some((self.t_s + seconds, reply))
+            }
+        }
+    }
+
+    /// Runs until every [`Hub`] (and so every request sender) is gone or `shutdown` fires.
+    pub async fn run(mut self, shutdown: impl std::future::Future<Output = ()>) {
+        tokio::pin!(shutdown);
+        match self.config.pace {
+            Pace::RealTime { scale } => {
+                let period = Duration::from_secs_f64(self.period_s() / scale);
+                let mut ticker = tokio::time::interval(period);
+                ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+                loop {
+                    tokio::select! {
+                        _ = &mut shutdown => break,
+                        req = self.requests.recv() => match req {
+                            Some(r) => {
+                                if let Some((_, reply)) = self.handle(r) {
+                                    let _ = reply.send(Err(ApiError::new(ErrorCode::InvalidState, "not lock-stepped")));
+                                }
+                            }
+                            None => break,
+                        },
+                        _ = ticker.tick() => self.run_period().await,
+                    }
+                }
+            }
+            Pace::Lockstep => loop {
+                tokio::select! {
+                    _ = &mut shutdown => break,
+                    req = self.requests.recv() => match req {
+                        Some(r) => {
+                            if let Some((until, reply)) = self.handle(r) {
+                                let started = Instant::now();
+                                while self.t_s + 1e-9 < until {
+                                    self.run_period().await;
+                                    // Let the API and the WebSocket writers run between periods.
+                                    if started.elapsed() > Duration::from_millis(20) {
+                                        tokio::task::yield_now().await;
+                                    }
+                                }
+                                let _ = reply.send(Ok(self.t_s));
+                            }
+                        }
+                        None => break,
+                    },
+                }
+            },
+        }
+    }
+}
