@@ -9,5 +9,6 @@
 //!   endpoint the stock Python client connects to (`swarmdeck sim --crtp-udp`).
 
 pub mod link;
+pub mod mocap;
 pub mod radio_scheduler;
 pub mod sim_serve;
