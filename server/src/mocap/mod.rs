@@ -307,7 +307,9 @@ impl Publisher {
             let mut stats = lock(&self.stats);
             stats.on_frame(mapped.seq, mapped.received_at);
             for body in &mapped.unmapped {
-                if self.map.drone_id(&body.name).is_none() {
+                if self.map.drone_id(&body.name).is_none()
+                    && !body.name.starts_with(natnet::UNNAMED_PREFIX)
+                {
                     stats.on_unknown_name(&body.name);
                 }
             }
@@ -349,17 +351,15 @@ impl MocapHandle {
     /// skipped when the caller is slower than the source. Errors with [`MocapError::Ended`]
     /// when the source has stopped.
     pub async fn next_frame(&mut self) -> Result<Arc<MappedFrame>, MocapError> {
+        // A frame not yet seen (also after the source ended: the last frame is handed out).
+        let mut unseen = self.rx.borrow_and_update().has_changed();
         loop {
-            {
-                // Seen or not, also after the source ended (the last frame is still handed out).
-                let newest = self.rx.borrow_and_update();
-                if newest.has_changed()
-                    && let Some(frame) = newest.as_ref()
-                {
-                    return Ok(Arc::clone(frame));
-                }
+            if unseen && let Some(frame) = self.rx.borrow_and_update().as_ref() {
+                return Ok(Arc::clone(frame));
             }
+            // `changed` marks the new value seen when it returns.
             self.rx.changed().await.map_err(|_| MocapError::Ended)?;
+            unseen = true;
         }
     }
 

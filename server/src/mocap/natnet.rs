@@ -441,9 +441,13 @@ pub fn encode_request(message_id: u16) -> [u8; 4] {
     [id[0], id[1], 0, 0]
 }
 
-/// The name a rigid body without a model-definition entry is reported under.
+/// How the name of a rigid body without a model-definition entry starts (`<natnet id 3>`).
+pub const UNNAMED_PREFIX: &str = "<natnet id ";
+
+/// The name a rigid body without a model-definition entry is reported under. Such names are
+/// not counted as unknown bodies (the names are still to come).
 pub fn unnamed_body(id: i32) -> String {
-    format!("<natnet id {id}>")
+    format!("{UNNAMED_PREFIX}{id}>")
 }
 
 /// Converts a parsed frame to a [`MocapFrame`], naming bodies from `names`. Returns the frame
