@@ -687,6 +687,46 @@ mod mocap {
     }
 
     #[tokio::test]
+    async fn random_datagrams_are_counted_and_the_source_keeps_running() {
+        let uri: MocapUri = "vicon-udp://127.0.0.1:0".parse().unwrap();
+        let mut handle = start(&uri, BodyMap::new()).await.unwrap();
+        let addr = handle.local_data_addr().unwrap();
+        let sender = UdpSocket::bind("127.0.0.1:0").await.unwrap();
+        let mut state = 0x1234_5678_9ABC_DEF1u64;
+        let sent = 200;
+        for i in 0..sent {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let len = (state % 400) as usize + 1;
+            let mut bytes: Vec<u8> = (0..len)
+                .map(|k| (state.rotate_left(k as u32 % 64) >> 3) as u8)
+                .collect();
+            if i % 3 == 0 && len > 5 {
+                bytes[4] = 1; // one item: parsing reaches the item header
+            }
+            sender.send_to(&bytes, addr).await.unwrap();
+            if i % 20 == 0 {
+                tokio::task::yield_now().await;
+            }
+        }
+        let good = encode_vicon(
+            1_000_000,
+            &[ViconObj {
+                name: "cf4",
+                translation_mm: [1.0, 2.0, 3.0],
+                rotation_xyz_rad: [0.0; 3],
+            }],
+        );
+        sender.send_to(&good, addr).await.unwrap();
+        let frame = wait_for(&mut handle, |f| f.drone(4).is_some()).await;
+        assert_eq!(frame.seq, 1_000_000);
+        let stats = handle.stats();
+        assert_eq!(stats.frames + stats.malformed, sent + 1, "{stats:?}");
+        assert!(stats.malformed > sent / 2, "{stats:?}");
+    }
+
+    #[tokio::test]
     async fn dropping_the_handle_stops_the_task_and_frees_the_port() {
         let uri: MocapUri = "vicon-udp://127.0.0.1:0".parse().unwrap();
         let handle = start(&uri, BodyMap::new()).await.unwrap();
