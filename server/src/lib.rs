@@ -13,6 +13,7 @@
 pub mod api;
 pub mod link;
 mod openapi;
+pub mod mocap;
 pub mod radio_scheduler;
 pub mod runtime;
 pub mod serve;
