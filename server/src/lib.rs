@@ -10,4 +10,5 @@
 
 pub mod link;
 pub mod radio_scheduler;
+pub mod record;
 pub mod sim_serve;
