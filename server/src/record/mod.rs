@@ -36,6 +36,8 @@ mod reader;
 mod replay;
 mod schema;
 mod task;
+#[cfg(test)]
+mod tests;
 mod writer;
 
 use std::path::PathBuf;

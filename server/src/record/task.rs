@@ -101,13 +101,28 @@ impl RecorderTask {
         recorder: Recorder,
         capacity: usize,
     ) -> Result<(RecorderSender, Self), RecordError> {
+        Self::spawn_gated(recorder, capacity, None)
+    }
+
+    /// Like [`spawn_with_capacity`](Self::spawn_with_capacity); with a `gate`, the thread
+    /// writes nothing until the gate is sent to or dropped (tests fill the queue this way).
+    pub(crate) fn spawn_gated(
+        recorder: Recorder,
+        capacity: usize,
+        gate: Option<Receiver<()>>,
+    ) -> Result<(RecorderSender, Self), RecordError> {
         let (tx, rx) = sync_channel(capacity.max(1));
         let dropped = Arc::new(AtomicU64::new(0));
         let path = recorder.path().to_owned();
         let thread_dropped = Arc::clone(&dropped);
         let handle = std::thread::Builder::new()
             .name("recorder".to_owned())
-            .spawn(move || run(recorder, &rx, &thread_dropped))
+            .spawn(move || {
+                if let Some(gate) = gate {
+                    let _ = gate.recv();
+                }
+                run(recorder, &rx, &thread_dropped)
+            })
             .map_err(|source| RecordError::Io {
                 what: "starting the recorder thread for",
                 path,
