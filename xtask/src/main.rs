@@ -27,7 +27,7 @@ const USAGE: &str = "\
 usage: cargo xtask <command>
 
 commands:
-  test               everything CI checks (fmt, clippy, firmware build, cflib venv, tests,
+  test               everything CI checks (fmt, clippy, firmware build, Python venv, tests,
                      a 60 s fuzz run of the CRTP decoder, benches compile)
   run [-- ARGS]      build the swarmdeck binary (release) and run it with ARGS
   bench-peers [OUT]  build release, then run ../shared/bench/peers/bench_peers.sh with our
@@ -129,7 +129,7 @@ fn test_steps() -> Vec<Step> {
             ]),
         },
         Step {
-            name: "python venv with cflib",
+            name: "python venv with cflib and mcap",
             action: Action::Func(ensure_cflib_venv),
         },
         Step {
@@ -233,42 +233,69 @@ fn ensure_targets() -> Result<()> {
 /// The stock Crazyflie Python client, the interop peer of the protocol tests.
 const CFLIB_SPEC: &str = "cflib==0.1.34";
 
-/// Makes `target/pyenv` a Python venv with cflib (from PyPI), unless it already is one. The
-/// protocol tests find it there (or through `SWARMDECK_CFLIB_PYTHON`).
+/// Foxglove's Python MCAP reader, the interop peer of the flight recorder
+/// (`server/tests/mcap_interop.rs` pins the same version).
+const MCAP_SPEC: &str = "mcap==1.6.0";
+
+/// Makes `target/pyenv` a Python venv with cflib and mcap (from PyPI), unless it already has
+/// both at the pinned versions. The interop tests find it there (or through
+/// `SWARMDECK_CFLIB_PYTHON`).
 fn ensure_cflib_venv() -> Result<()> {
     let venv = target_dir().join("pyenv");
     let python = venv.join("bin/python");
-    let has_cflib = |python: &Path| {
+    // `name==version` is installed and `module` imports.
+    let has = |python: &Path, spec: &str, module: &str| {
+        let (name, version) = spec.split_once("==").unwrap_or((spec, ""));
         Command::new(python)
-            .args(["-c", "import cflib"])
+            .args([
+                "-c",
+                &format!(
+                    "import importlib.metadata as m, {module}; \
+                     assert m.version('{name}') == '{version}'"
+                ),
+            ])
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .status()
             .is_ok_and(|s| s.success())
     };
-    if has_cflib(&python) {
-        eprintln!("{} already has cflib", venv.display());
+    let has_all =
+        |python: &Path| has(python, CFLIB_SPEC, "cflib") && has(python, MCAP_SPEC, "mcap.reader");
+    if has_all(&python) {
+        eprintln!(
+            "{} already has {CFLIB_SPEC} and {MCAP_SPEC}",
+            venv.display()
+        );
         return Ok(());
     }
-    let system_python =
-        which("python3").context("python3 is needed for the cflib interop tests")?;
-    run_status(
-        Command::new(&system_python)
-            .arg("-m")
-            .arg("venv")
-            .arg(&venv),
-    )
-    .context("creating the Python venv (Debian: apt-get install python3-venv)")?;
+    if !python.exists() {
+        let system_python =
+            which("python3").context("python3 is needed for the Python interop tests")?;
+        run_status(
+            Command::new(&system_python)
+                .arg("-m")
+                .arg("venv")
+                .arg(&venv),
+        )
+        .context("creating the Python venv (Debian: apt-get install python3-venv)")?;
+    }
     run_status(Command::new(venv.join("bin/pip")).args([
         "install",
         "--quiet",
         "--disable-pip-version-check",
         CFLIB_SPEC,
+        MCAP_SPEC,
     ]))
-    .with_context(|| format!("pip install {CFLIB_SPEC}"))?;
-    if !has_cflib(&python) {
+    .with_context(|| format!("pip install {CFLIB_SPEC} {MCAP_SPEC}"))?;
+    if !has(&python, CFLIB_SPEC, "cflib") {
         bail!(
             "{CFLIB_SPEC} installed but `import cflib` fails in {}",
+            venv.display()
+        );
+    }
+    if !has(&python, MCAP_SPEC, "mcap.reader") {
+        bail!(
+            "{MCAP_SPEC} installed but `import mcap.reader` fails in {}",
             venv.display()
         );
     }
