@@ -1,12 +1,30 @@
 """Reads a swarmdeck recording with Foxglove's Python `mcap` package and prints, as JSON,
 what it saw: per topic the message count, schema name and encodings, and checks of the
 payloads (every message is JSON; /poses has PosesInFrame's fields; log times are ascending
-per topic). Run by server/tests/mcap_interop.rs with the path as its argument."""
+per topic). Run by server/tests/mcap_interop.rs with the path as its argument.
+
+With `--unfinished` first, the file is one a writer left without its summary (it crashed):
+the script reads it linearly with `NonSeekingReader`, stops at the first error and prints the
+messages it got before it and the error."""
 
 import json
 import sys
 
-from mcap.reader import make_reader
+from mcap.reader import NonSeekingReader, make_reader
+
+
+def unfinished(path):
+    topics = {}
+    error = None
+    with open(path, "rb") as f:
+        try:
+            for _schema, channel, _message in NonSeekingReader(f).iter_messages(
+                log_time_order=False
+            ):
+                topics[channel.topic] = topics.get(channel.topic, 0) + 1
+        except Exception as e:  # noqa: BLE001 - the point is where it stops
+            error = f"{type(e).__name__}: {e}"
+    print(json.dumps({"topics": topics, "error": error}))
 
 
 def main(path):
@@ -66,4 +84,7 @@ def main(path):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1])
+    if sys.argv[1] == "--unfinished":
+        unfinished(sys.argv[2])
+    else:
+        main(sys.argv[1])

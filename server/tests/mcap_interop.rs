@@ -182,6 +182,28 @@ fn record(dir: &Path) -> PathBuf {
     summary.path
 }
 
+/// Runs `mcap_interop.py ARGS` and parses what it prints.
+fn run_script(python: &Path, args: &[&std::ffi::OsStr]) -> Value {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/mcap_interop.py");
+    let out = Process::new(python)
+        .arg(&script)
+        .args(args)
+        .stdin(Stdio::null())
+        .output()
+        .expect("run python");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{} failed: {}\n{stdout}",
+        script.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let seen: Value =
+        serde_json::from_str(stdout.trim()).unwrap_or_else(|e| panic!("{e}: {stdout}"));
+    println!("{seen:#}");
+    seen
+}
+
 #[test]
 fn python_mcap_reads_our_recordings() {
     let Some(python) = mcap_python_or_skip() else {
@@ -197,23 +219,7 @@ fn python_mcap_reads_our_recordings() {
     assert_eq!(ours.events.len() as u64, EVENTS);
     assert_eq!(ours.commands.len() as u64, COMMANDS);
 
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/mcap_interop.py");
-    let out = Process::new(&python)
-        .arg(&script)
-        .arg(&path)
-        .stdin(Stdio::null())
-        .output()
-        .expect("run python");
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{} failed: {}\n{stdout}",
-        script.display(),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let seen: Value =
-        serde_json::from_str(stdout.trim()).unwrap_or_else(|e| panic!("{e}: {stdout}"));
-    println!("{seen:#}");
+    let seen = run_script(&python, &[path.as_os_str()]);
 
     assert_eq!(seen["problems"], Value::Array(vec![]), "{seen:#}");
     assert_eq!(seen["schemas_are_json"], true);
@@ -240,5 +246,51 @@ fn python_mcap_reads_our_recordings() {
         topics["/telemetry"]["last_log_time_ns"],
         (FRAMES - 1) * 20_000_000
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A recorder that has not finished (as after a crash) leaves a file that Python's linear
+/// reader reads up to the last flushed chunk: the same messages our reader gets.
+#[test]
+fn python_mcap_reads_an_unfinished_recording() {
+    let Some(python) = mcap_python_or_skip() else {
+        return;
+    };
+    let dir =
+        std::env::temp_dir().join(format!("swarmdeck-mcap-unfinished-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut rec = Recorder::create(&dir).expect("create recording");
+    for k in 0..FRAMES {
+        let t_s = k as f64 * 0.02;
+        rec.record_telemetry(&TelemetryFrame {
+            seq: k,
+            t_s,
+            wall_us: 0,
+            drones: (0..3).map(|i| drone(i, t_s)).collect(),
+        })
+        .expect("record");
+    }
+    // A copy of what is on disk now, while the recorder is still open.
+    let copy = dir.join("crashed.mcap");
+    std::fs::copy(rec.path(), &copy).expect("copy");
+    let ours = Recording::open(&copy).expect("our reader reads it");
+    assert!(ours.damage.is_some());
+    let frames = ours.telemetry.len() as u64;
+    assert!(
+        frames >= FRAMES * 8 / 10 && frames < FRAMES,
+        "{frames} of {FRAMES} frames"
+    );
+
+    let seen = run_script(
+        &python,
+        &[std::ffi::OsStr::new("--unfinished"), copy.as_os_str()],
+    );
+    assert!(
+        seen["error"].is_string(),
+        "an unfinished file ends early: {seen:#}"
+    );
+    assert_eq!(seen["topics"]["/telemetry"], frames, "{seen:#}");
+    assert_eq!(seen["topics"]["/poses"], frames, "{seen:#}");
+    rec.finish().expect("finish");
     let _ = std::fs::remove_dir_all(&dir);
 }

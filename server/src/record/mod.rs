@@ -12,13 +12,13 @@
 //!
 //! | topic | schema name | message |
 //! | --- | --- | --- |
-//! | [`TOPIC_TELEMETRY`] `/telemetry` | `swarmdeck.TelemetryFrame` | a [`TelemetryFrame`] |
+//! | [`TOPIC_TELEMETRY`] `/telemetry` | `swarmdeck.TelemetryFrame` | a [`TelemetryFrame`](swarmdeck_protocol::console::TelemetryFrame) |
 //! | [`TOPIC_POSES`] `/poses` | `foxglove.PosesInFrame` | every drone's pose in that frame, `frame_id = "world"` |
 //! | [`TOPIC_COMMANDS`] `/commands` | `swarmdeck.RecordedCommand` | a [`RecordedCommand`] |
-//! | [`TOPIC_EVENTS`] `/events` | `swarmdeck.Event` | an [`Event`] |
+//! | [`TOPIC_EVENTS`] `/events` | `swarmdeck.Event` | an [`Event`](swarmdeck_protocol::console::Event) |
 //!
 //! **Times.** A message's `log_time` and `publish_time` are its flight time `t_s` in
-//! nanoseconds (`round(t_s · 1e9)`), the same clock as [`TelemetryFrame::t_s`]: simulated time,
+//! nanoseconds (`round(t_s · 1e9)`), the same clock as [`TelemetryFrame::t_s`](swarmdeck_protocol::console::TelemetryFrame::t_s): simulated time,
 //! or wall-clock time since the server started. The `/poses` `timestamp` is that time too, as
 //! `{sec, nsec}`. A time that is negative, not finite or past `u64` nanoseconds is refused
 //! ([`RecordError::InvalidTime`]). Foxglove shows these as times near 1970; that is expected.
@@ -49,10 +49,6 @@ pub use reader::Recording;
 pub use replay::{ReplayItem, Replayer};
 pub use task::{DEFAULT_QUEUE_CAPACITY, RecordItem, RecorderSender, RecorderTask};
 pub use writer::{CHUNK_MAX_FLIGHT_S, CHUNK_TARGET_BYTES, Recorder, RecordingSummary};
-
-// For the docs above.
-#[allow(unused_imports)]
-use swarmdeck_protocol::console::{Event, TelemetryFrame};
 
 /// Topic of the telemetry frames.
 pub const TOPIC_TELEMETRY: &str = "/telemetry";
