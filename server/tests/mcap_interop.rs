@@ -277,7 +277,7 @@ fn python_mcap_reads_an_unfinished_recording() {
     assert!(ours.damage.is_some());
     let frames = ours.telemetry.len() as u64;
     assert!(
-        frames >= FRAMES * 8 / 10 && frames < FRAMES,
+        (FRAMES * 8 / 10..FRAMES).contains(&frames),
         "{frames} of {FRAMES} frames"
     );
 
