@@ -36,6 +36,10 @@ impl Recording {
     /// Reads a recording. A file that ends early (the writer crashed) gives what it holds up to
     /// its last complete chunk, with [`damage`](Self::damage) saying why it stopped.
     ///
+    /// Only uncompressed chunks can be read (the `mcap` crate is built without its lz4 and zstd
+    /// C bindings): a file from another writer with compressed chunks reads up to its first
+    /// compressed chunk, with [`damage`](Self::damage) saying so.
+    ///
     /// Errors: the file cannot be read, is not MCAP ([`RecordError::NotMcap`]) or has no
     /// `/telemetry` channel ([`RecordError::NoTelemetry`]).
     pub fn open(path: &Path) -> Result<Self, RecordError> {
