@@ -17,5 +17,6 @@ pub mod mocap;
 pub mod radio_scheduler;
 pub mod runtime;
 pub mod serve;
+pub mod record;
 pub mod sim_serve;
 pub mod swarm;
