@@ -22,6 +22,9 @@ use anyhow::{Context, Result, bail};
 use swarmdeck_protocol::console::Aabb;
 use swarmdeck_server::api::ApiConfig;
 use swarmdeck_server::link::{AnyLink, LinkUri};
+use swarmdeck_server::mocap::MocapUri;
+use swarmdeck_server::record::{Recorder, RecorderTask};
+use swarmdeck_server::runtime::Observer;
 use swarmdeck_server::runtime::{Pace, RuntimeConfig};
 use swarmdeck_server::serve::Server;
 use swarmdeck_server::swarm::SwarmConfig;
@@ -207,14 +210,25 @@ pub fn run(args: ServeArgs) -> Result<()> {
                  implemented yet; use `swarmdeck link-check` to test links, and `--link sim`"
             );
         }
-        if mocap != "sim" {
-            bail!("--mocap {mocap}: only the simulator's mocap (sim) is wired into the server yet");
-        }
-        if let Some(dir) = &record {
+        let mocap_uri: MocapUri = mocap
+            .parse()
+            .map_err(|e| anyhow::anyhow!("--mocap {mocap}: {e}"))?;
+        if mocap_uri != MocapUri::Sim {
             bail!(
-                "--record {}: recording is not wired into the server yet",
-                dir.display()
+                "--mocap {mocap}: external motion capture feeds real drones, and flying real \
+                 drones from the mission server is not implemented yet; the simulated swarm \
+                 uses the simulator's mocap (sim)"
             );
+        }
+        let mut observers: Vec<Box<dyn Observer>> = Vec::new();
+        let mut recorder = None;
+        if let Some(dir) = &record {
+            let r = Recorder::create(dir)
+                .with_context(|| format!("--record {}", dir.display()))?;
+            let path = r.path().to_path_buf();
+            let (tx, task) = RecorderTask::spawn(r).context("starting the recorder")?;
+            observers.push(Box::new(tx));
+            recorder = Some((path, task));
         }
         let token = match args.token.clone().or(file.token.clone()) {
             Some(t) if t.is_empty() => bail!("--token: must not be empty"),
@@ -242,7 +256,7 @@ pub fn run(args: ServeArgs) -> Result<()> {
             web_dir: web_dir.clone(),
             allowed_origins,
         };
-        let server = Server::start(rt_config, api, listen, Vec::new()).await?;
+        let server = Server::start(rt_config, api, listen, observers).await?;
         let mut out = std::io::stdout().lock();
         let query = token
             .as_ref()
@@ -263,6 +277,9 @@ pub fn run(args: ServeArgs) -> Result<()> {
                 "swarmdeck: the web console is not built (run `cargo xtask run`)"
             )?;
         }
+        if let Some((path, _)) = &recorder {
+            writeln!(out, "swarmdeck: recording to {}", path.display())?;
+        }
         if let Some(t) = &token {
             writeln!(out, "swarmdeck: access token {t}")?;
         }
@@ -274,6 +291,20 @@ pub fn run(args: ServeArgs) -> Result<()> {
             () = async { std::future::pending::<()>().await } => {}
         }
         server.shutdown().await;
+        if let Some((_, task)) = recorder {
+            let summary = tokio::task::spawn_blocking(move || task.join())
+                .await
+                .context("the recorder thread")?
+                .context("finishing the recording")?;
+            eprintln!(
+                "swarmdeck: recorded {} frames, {} commands, {} events to {} ({} dropped)",
+                summary.telemetry,
+                summary.commands,
+                summary.events,
+                summary.path.display(),
+                summary.dropped
+            );
+        }
         Ok(())
     })
 }

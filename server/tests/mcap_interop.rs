@@ -294,3 +294,85 @@ fn python_mcap_reads_an_unfinished_recording() {
     rec.finish().expect("finish");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A recording made by the mission server itself during a flight: it opens with Python's
+/// `mcap` and replays with the server's replayer (play, seek back).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_flight_recorded_by_the_server_opens_with_python_mcap_and_replays() {
+    use swarmdeck_server::api::ApiConfig;
+    use swarmdeck_server::record::Replayer;
+    use swarmdeck_server::runtime::{Pace, RuntimeConfig};
+    use swarmdeck_server::serve::Server;
+
+    let Some(python) = mcap_python_or_skip() else {
+        return;
+    };
+    // Kept under target/ as a test artefact (open it in Foxglove).
+    let dir = workspace_target().join("test-recordings");
+    let (tx, task) =
+        RecorderTask::spawn(Recorder::create(&dir).expect("create recording")).expect("spawn");
+    let config = RuntimeConfig {
+        drones: 3,
+        pace: Pace::Lockstep,
+        ..RuntimeConfig::default()
+    };
+    let server = Server::start(
+        config,
+        ApiConfig::default(),
+        "127.0.0.1:0".parse().expect("addr"),
+        vec![Box::new(tx)],
+    )
+    .await
+    .expect("server");
+    let hub = server.hub.clone();
+    hub.step(0.5).await.expect("step");
+    hub.command(
+        None,
+        Command::Takeoff {
+            height_m: Some(0.6),
+        },
+    )
+    .await
+    .expect("takeoff");
+    hub.step(4.0).await.expect("step");
+    hub.command(None, Command::Land {}).await.expect("land");
+    hub.step(4.0).await.expect("step");
+    server.shutdown().await;
+    drop(hub);
+    let summary = tokio::task::spawn_blocking(move || task.join())
+        .await
+        .expect("join")
+        .expect("finish recording");
+    assert_eq!(summary.commands, 2);
+    assert!(summary.telemetry >= 250, "{summary:?}");
+    assert!(summary.events >= 6, "{summary:?}");
+    assert_eq!(summary.dropped, 0);
+    let seen = run_script(&python, &[summary.path.as_os_str()]);
+    assert_eq!(
+        seen["topics"]["/telemetry"]["count"].as_u64(),
+        Some(summary.telemetry),
+        "{seen}"
+    );
+    assert_eq!(
+        seen["topics"]["/commands"]["count"].as_u64(),
+        Some(2),
+        "{seen}"
+    );
+    // Replay: the highest drone in the recording is where the take-off took it.
+    let recording = Recording::open(&summary.path).expect("open");
+    let mut replay = Replayer::new(recording);
+    replay.play();
+    let mut max_z = 0.0f32;
+    for _ in 0..500 {
+        for item in replay.advance(0.05) {
+            if let swarmdeck_server::record::ReplayItem::Telemetry(f) = item {
+                for d in &f.drones {
+                    max_z = max_z.max(d.position_m[2]);
+                }
+            }
+        }
+    }
+    assert!((max_z - 0.6).abs() < 0.06, "replayed peak {max_z}");
+    replay.seek(1.0).expect("seek");
+    assert!((replay.status().position_s - 1.0).abs() < 1e-6);
+}

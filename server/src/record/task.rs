@@ -198,3 +198,19 @@ fn run(
     summary.first_error = first_error;
     Ok(summary)
 }
+
+/// The runtime hands every frame, accepted command and event to the recorder (without
+/// blocking: a full queue is counted in the summary).
+impl crate::runtime::Observer for RecorderSender {
+    fn telemetry(&mut self, frame: &TelemetryFrame) {
+        self.send_telemetry(frame.clone());
+    }
+
+    fn command(&mut self, t_s: f64, drones: &[u32], command: &Command) {
+        self.send_command(t_s, drones.to_vec(), command.clone());
+    }
+
+    fn event(&mut self, event: &Event) {
+        self.send_event(event.clone());
+    }
+}
