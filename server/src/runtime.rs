@@ -819,6 +819,9 @@ impl Runtime {
                 }
                 let _ = reply.send(result);
                 self.publish_events();
+                // `GET /drones` shows the new activity at once, also between lock-steps.
+                self.observe_all();
+                self.publish_snapshot();
                 None
             }
             Request::Truth { reply } => {
