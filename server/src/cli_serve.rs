@@ -223,8 +223,7 @@ pub fn run(args: ServeArgs) -> Result<()> {
         let mut observers: Vec<Box<dyn Observer>> = Vec::new();
         let mut recorder = None;
         if let Some(dir) = &record {
-            let r = Recorder::create(dir)
-                .with_context(|| format!("--record {}", dir.display()))?;
+            let r = Recorder::create(dir).with_context(|| format!("--record {}", dir.display()))?;
             let path = r.path().to_path_buf();
             let (tx, task) = RecorderTask::spawn(r).context("starting the recorder")?;
             observers.push(Box::new(tx));

@@ -12,11 +12,11 @@
 
 pub mod api;
 pub mod link;
-mod openapi;
 pub mod mocap;
+mod openapi;
 pub mod radio_scheduler;
+pub mod record;
 pub mod runtime;
 pub mod serve;
-pub mod record;
 pub mod sim_serve;
 pub mod swarm;

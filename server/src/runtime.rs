@@ -264,14 +264,14 @@ fn stopped() -> ApiError {
     ApiError::new(ErrorCode::InvalidState, "the flight runtime has stopped")
 }
 
-/// The simulated swarm on the simulated radio.
+/// Most simulated drones on one simulated radio. A larger swarm gets several radios (as a
+/// real one would: one Crazyradio carries about 1000 packets/s), each with its own channel and,
+/// here, its own simulated world: drones of different radios do not touch each other.
+pub const DRONES_PER_RADIO: usize = 16;
+
+/// The simulated swarm: one [`Cell`] per simulated radio.
 struct SimBackend {
-    link: SimLink<WorldRadio>,
-    scheduler: RadioScheduler,
-    addresses: Vec<RadioAddress>,
-    battery_offset_v: Vec<f32>,
-    /// Downlink packets that were not understood (counted, dropped).
-    unknown_downlink: u64,
+    cells: Vec<Cell>,
 }
 
 impl SimBackend {
@@ -286,19 +286,107 @@ impl SimBackend {
                 DroneSpawn::on_ground(x, y).with_params(Params::full())
             })
             .collect();
+        let cells = spawns
+            .chunks(DRONES_PER_RADIO)
+            .enumerate()
+            .map(|(k, chunk)| Cell::new(config.seed.wrapping_add(k as u64), chunk, k))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Self { cells })
+    }
+
+    fn split(i: usize) -> (usize, usize) {
+        (i / DRONES_PER_RADIO, i % DRONES_PER_RADIO)
+    }
+
+    fn truth(&mut self, t_s: f64) -> Vec<Truth> {
+        let mut out = Vec::new();
+        for cell in &mut self.cells {
+            let world = cell.world();
+            out.extend(
+                (0..world.drone_count())
+                    .filter_map(|i| world.ground_truth(i))
+                    .map(|g| Truth {
+                        t_s,
+                        position_m: g.position_m.to_array(),
+                        velocity_m_s: g.velocity_m_s.to_array(),
+                        motors_on: g.motor_pwm.iter().any(|&p| p > 0),
+                    }),
+            );
+        }
+        out
+    }
+
+    async fn run_until(&mut self, end_us: u64, downlink: &mut Vec<(usize, RawPacket)>) {
+        let mut local = Vec::new();
+        for (k, cell) in self.cells.iter_mut().enumerate() {
+            local.clear();
+            cell.run_until(end_us, &mut local).await;
+            downlink.extend(local.drain(..).map(|(i, p)| (k * DRONES_PER_RADIO + i, p)));
+        }
+    }
+
+    fn send(&mut self, i: usize, action: &Action) {
+        let (k, j) = Self::split(i);
+        if let Some(cell) = self.cells.get_mut(k) {
+            cell.send(j, action);
+        }
+    }
+
+    fn observe(&mut self, i: usize, link_timeout_us: u64) -> (Observed, DroneState) {
+        let (k, j) = Self::split(i);
+        let (o, mut s) = self.cells[k].observe(j, link_timeout_us);
+        s.id = i as u32;
+        s.name = format!("cf{i}");
+        (o, s)
+    }
+
+    fn fault(&mut self, f: &SimFault) -> Result<(), ApiError> {
+        let (k, j) = Self::split(f.drone as usize);
+        match self.cells.get_mut(k) {
+            Some(cell) => cell.fault(&SimFault {
+                drone: j as u32,
+                ..*f
+            }),
+            None => Err(ApiError::new(
+                ErrorCode::UnknownDrone,
+                format!("no drone with id {}", f.drone),
+            )),
+        }
+    }
+
+    fn unknown_downlink(&mut self) {
+        if let Some(c) = self.cells.first_mut() {
+            c.unknown_downlink += 1;
+        }
+    }
+}
+
+/// Simulated drones on one simulated radio, in one world.
+struct Cell {
+    link: SimLink<WorldRadio>,
+    scheduler: RadioScheduler,
+    addresses: Vec<RadioAddress>,
+    battery_offset_v: Vec<f32>,
+    /// Downlink packets that were not understood (counted, dropped).
+    unknown_downlink: u64,
+}
+
+impl Cell {
+    fn new(seed: u64, spawns: &[DroneSpawn], k: usize) -> Result<Self, RuntimeError> {
+        let n = spawns.len();
         let world_config = WorldConfig {
-            seed: config.seed,
+            seed,
             ..WorldConfig::default()
         };
         let mut world =
-            World::new(world_config, &spawns).map_err(|e| RuntimeError::Sim(e.to_string()))?;
+            World::new(world_config, spawns).map_err(|e| RuntimeError::Sim(e.to_string()))?;
         world.set_mocap_link(MocapLink::Crtp);
         let radio = WorldRadio::new(world, RadioConfig::default())
             .map_err(|e| RuntimeError::Sim(e.to_string()))?;
         let link = SimLink::new(
             radio,
             SimChannel {
-                channel: 80,
+                channel: (80 + 2 * k % 45) as u8,
                 rate: DataRate::Mbps2,
             },
         );
@@ -663,11 +751,6 @@ impl Runtime {
         self.t_s
     }
 
-    /// The simulated world (for tests that check the outcome in simulator truth).
-    pub fn world(&mut self) -> &World {
-        self.backend.world()
-    }
-
     fn period_s(&self) -> f64 {
         1.0 / self.config.control_hz
     }
@@ -762,7 +845,7 @@ impl Runtime {
                 self.manager_event(event);
             }
             Ok(_) => {}
-            Err(_) => self.backend.unknown_downlink += 1,
+            Err(_) => self.backend.unknown_downlink(),
         }
     }
 
@@ -825,17 +908,7 @@ impl Runtime {
                 None
             }
             Request::Truth { reply } => {
-                let t_s = self.t_s;
-                let world = self.backend.world();
-                let truth = (0..world.drone_count())
-                    .filter_map(|i| world.ground_truth(i))
-                    .map(|g| Truth {
-                        t_s,
-                        position_m: g.position_m.to_array(),
-                        velocity_m_s: g.velocity_m_s.to_array(),
-                        motors_on: g.motor_pwm.iter().any(|&p| p > 0),
-                    })
-                    .collect();
+                let truth = self.backend.truth(self.t_s);
                 let _ = reply.send(truth);
                 None
             }

@@ -82,9 +82,11 @@ impl WorldRadio {
         })
     }
 
-    /// The radio address of drone `i` (`E7 E7 E7 E7 i`, wrapping past 255).
+    /// The radio address of drone `i`: `E7 E7 E7 E7 i` for the first 256, then the fourth
+    /// byte counts on (`E7 E7 E7 E8 00` is drone 256), so every drone has its own address.
     pub fn address(i: usize) -> RadioAddress {
-        RadioAddress([0xE7, 0xE7, 0xE7, 0xE7, (i & 0xFF) as u8])
+        let hi = (0xE7 + (i >> 8)) as u8;
+        RadioAddress([0xE7, 0xE7, 0xE7, hi, (i & 0xFF) as u8])
     }
 
     /// The simulated world.
