@@ -168,7 +168,11 @@ pub fn hit_sphere(ray: &Ray, center_m: Vec3, radius_m: f32) -> Option<f32> {
         return None;
     }
     let sqrt = disc.sqrt();
-    let t = if -b - sqrt > 0.0 { -b - sqrt } else { -b + sqrt };
+    let t = if -b - sqrt > 0.0 {
+        -b - sqrt
+    } else {
+        -b + sqrt
+    };
     (t > 0.0).then_some(t)
 }
 
@@ -272,7 +276,10 @@ mod tests {
         let target = cam.target_m;
         cam.pan(50.0, 0.0, h);
         let after = cam.project(target, w, h).expect("visible");
-        assert!((after[0] - before[0] - 50.0).abs() < 0.5, "{before:?} {after:?}");
+        assert!(
+            (after[0] - before[0] - 50.0).abs() < 0.5,
+            "{before:?} {after:?}"
+        );
     }
 
     #[test]

@@ -49,7 +49,11 @@ impl Lines {
             self.segment([v, -half_m, 0.0], [v, half_m, 0.0], c);
             self.segment([-half_m, v, 0.0], [half_m, v, 0.0], c);
         }
-        self.segment([0.0, 0.0, 0.002], [1.0, 0.0, 0.002], [0.95, 0.25, 0.25, 1.0]);
+        self.segment(
+            [0.0, 0.0, 0.002],
+            [1.0, 0.0, 0.002],
+            [0.95, 0.25, 0.25, 1.0],
+        );
         self.segment([0.0, 0.0, 0.002], [0.0, 1.0, 0.002], [0.3, 0.9, 0.3, 1.0]);
         self.segment([0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.35, 0.5, 1.0, 1.0]);
     }
@@ -90,7 +94,12 @@ impl Lines {
         let side2 = math::cross(dir, side);
         let head = (len * 0.25).min(0.08);
         let back = math::sub(tip, math::scale(dir, head));
-        for s in [side, math::scale(side, -1.0), side2, math::scale(side2, -1.0)] {
+        for s in [
+            side,
+            math::scale(side, -1.0),
+            side2,
+            math::scale(side2, -1.0),
+        ] {
             self.segment(tip, math::add(back, math::scale(s, head * 0.5)), colour);
         }
     }
@@ -98,7 +107,7 @@ impl Lines {
     /// A polyline through `points`, fading from `colour` at the newest point to transparent.
     pub fn fading_polyline<'a>(
         &mut self,
-        points: impl ExactSizeIterator<Item = &'a Vec3> + Clone,
+        points: impl ExactSizeIterator<Item = &'a Vec3>,
         colour: [f32; 4],
     ) {
         let n = points.len();
@@ -130,7 +139,10 @@ impl MeshBuilder {
     }
 
     fn triangle(&mut self, a: Vec3, b: Vec3, c: Vec3, shade: f32) {
-        let n = math::normalize_or(math::cross(math::sub(b, a), math::sub(c, a)), [0.0, 0.0, 1.0]);
+        let n = math::normalize_or(
+            math::cross(math::sub(b, a), math::sub(c, a)),
+            [0.0, 0.0, 1.0],
+        );
         for p in [a, b, c] {
             self.floats.extend_from_slice(&p);
             self.floats.extend_from_slice(&n);
@@ -143,12 +155,42 @@ impl MeshBuilder {
         let p = |sx: f32, sy: f32, sz: f32| [c[0] + sx * h[0], c[1] + sy * h[1], c[2] + sz * h[2]];
         // Each face: four corners counter-clockwise seen from outside.
         let faces = [
-            [p(1., -1., -1.), p(1., 1., -1.), p(1., 1., 1.), p(1., -1., 1.)],
-            [p(-1., 1., -1.), p(-1., -1., -1.), p(-1., -1., 1.), p(-1., 1., 1.)],
-            [p(1., 1., -1.), p(-1., 1., -1.), p(-1., 1., 1.), p(1., 1., 1.)],
-            [p(-1., -1., -1.), p(1., -1., -1.), p(1., -1., 1.), p(-1., -1., 1.)],
-            [p(-1., -1., 1.), p(1., -1., 1.), p(1., 1., 1.), p(-1., 1., 1.)],
-            [p(-1., 1., -1.), p(1., 1., -1.), p(1., -1., -1.), p(-1., -1., -1.)],
+            [
+                p(1., -1., -1.),
+                p(1., 1., -1.),
+                p(1., 1., 1.),
+                p(1., -1., 1.),
+            ],
+            [
+                p(-1., 1., -1.),
+                p(-1., -1., -1.),
+                p(-1., -1., 1.),
+                p(-1., 1., 1.),
+            ],
+            [
+                p(1., 1., -1.),
+                p(-1., 1., -1.),
+                p(-1., 1., 1.),
+                p(1., 1., 1.),
+            ],
+            [
+                p(-1., -1., -1.),
+                p(1., -1., -1.),
+                p(1., -1., 1.),
+                p(-1., -1., 1.),
+            ],
+            [
+                p(-1., -1., 1.),
+                p(1., -1., 1.),
+                p(1., 1., 1.),
+                p(-1., 1., 1.),
+            ],
+            [
+                p(-1., 1., -1.),
+                p(1., 1., -1.),
+                p(1., -1., -1.),
+                p(-1., -1., -1.),
+            ],
         ];
         for [a, b, cc, d] in faces {
             self.triangle(a, b, cc, shade);
@@ -204,7 +246,11 @@ impl Meshes {
             let shade = if sx > 0.0 { 1.25 } else { 0.55 };
             let arm_c = [sx * 0.02, sy * 0.02, 0.0];
             b.cuboid(arm_c, [0.016, 0.016, 0.003], 0.8);
-            b.cuboid([sx * 0.036, sy * 0.036, 0.006], [0.012, 0.012, 0.002], shade);
+            b.cuboid(
+                [sx * 0.036, sy * 0.036, 0.006],
+                [0.012, 0.012, 0.002],
+                shade,
+            );
         }
         let drone = MeshRange {
             first: start,
@@ -295,7 +341,10 @@ mod tests {
         assert_eq!(m.cube.count, 36);
         assert_eq!(m.marker.count, 24);
         assert_eq!(m.drone.first, 0);
-        assert_eq!(m.floats.len() as u32 / MESH_FLOATS as u32, m.marker.first + m.marker.count);
+        assert_eq!(
+            m.floats.len() as u32 / MESH_FLOATS as u32,
+            m.marker.first + m.marker.count
+        );
         for v in m.floats.chunks(MESH_FLOATS) {
             let n = [v[3], v[4], v[5]];
             assert!((math::length(n) - 1.0).abs() < 1e-5);
@@ -327,7 +376,12 @@ mod tests {
     #[test]
     fn instances_hold_a_matrix_and_a_colour() {
         let mut i = Instances::default();
-        i.push([1.0, 2.0, 3.0], [1.0, 0.0, 0.0, 0.0], [1.0; 3], [0.1, 0.2, 0.3, 1.0]);
+        i.push(
+            [1.0, 2.0, 3.0],
+            [1.0, 0.0, 0.0, 0.0],
+            [1.0; 3],
+            [0.1, 0.2, 0.3, 1.0],
+        );
         assert_eq!(i.len(), 1);
         assert_eq!(&i.floats[12..15], &[1.0, 2.0, 3.0]);
         assert_eq!(&i.floats[16..20], &[0.1, 0.2, 0.3, 1.0]);

@@ -136,9 +136,14 @@ pub fn apply_dead_zone(value: f32, dead_zone: f32) -> f32 {
 
 /// The demand of a pad reading under a mapping (stick frame: right, forward, up).
 pub fn map_pad(pad: &PadSnapshot, mapping: &GamepadMapping) -> Demand {
-    let axis = |i: usize| apply_dead_zone(pad.axes.get(i).copied().unwrap_or(0.0), mapping.dead_zone);
+    let axis =
+        |i: usize| apply_dead_zone(pad.axes.get(i).copied().unwrap_or(0.0), mapping.dead_zone);
     Demand {
-        axes: [axis(mapping.axis_vx), -axis(mapping.axis_vy), -axis(mapping.axis_vz)],
+        axes: [
+            axis(mapping.axis_vx),
+            -axis(mapping.axis_vy),
+            -axis(mapping.axis_vz),
+        ],
         yaw: -axis(mapping.axis_yaw),
     }
 }
@@ -166,7 +171,11 @@ pub struct EdgeDetector {
 impl EdgeDetector {
     /// The actions pressed now that were not pressed at the previous call.
     pub fn update(&mut self, now: &[Action]) -> Vec<Action> {
-        let fresh = now.iter().filter(|a| !self.held.contains(a)).copied().collect();
+        let fresh = now
+            .iter()
+            .filter(|a| !self.held.contains(a))
+            .copied()
+            .collect();
         self.held = now.to_vec();
         fresh
     }
@@ -311,11 +320,17 @@ mod tests {
             buttons: vec![false, false, false, true, false, false, false, false, true],
         };
         let mut edges = EdgeDetector::default();
-        assert_eq!(edges.update(&pressed_actions(&pad, &m)), vec![Action::EmergencyStop]);
+        assert_eq!(
+            edges.update(&pressed_actions(&pad, &m)),
+            vec![Action::EmergencyStop]
+        );
         assert_eq!(edges.update(&pressed_actions(&pad, &m)), vec![]);
         pad.buttons[3] = false;
         pad.buttons[0] = true;
-        assert_eq!(edges.update(&pressed_actions(&pad, &m)), vec![Action::Takeoff]);
+        assert_eq!(
+            edges.update(&pressed_actions(&pad, &m)),
+            vec![Action::Takeoff]
+        );
     }
 
     #[test]

@@ -194,7 +194,10 @@ mod tests {
     #[test]
     fn normalize_never_returns_nan() {
         assert_eq!(normalize_or([0.0; 3], [0.0, 0.0, 1.0]), [0.0, 0.0, 1.0]);
-        assert_eq!(normalize_or([f32::NAN, 0.0, 0.0], [1.0, 0.0, 0.0]), [1.0, 0.0, 0.0]);
+        assert_eq!(
+            normalize_or([f32::NAN, 0.0, 0.0], [1.0, 0.0, 0.0]),
+            [1.0, 0.0, 0.0]
+        );
         let n = normalize_or([3.0, 4.0, 0.0], [0.0; 3]);
         assert!(close(n[0], 0.6) && close(n[1], 0.8));
     }

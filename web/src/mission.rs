@@ -129,7 +129,10 @@ mod tests {
             list.push([3.0, 0.0, 1.0], Some(&FENCE)),
             Err(Refusal::OutsideGeofence([3.0, 0.0, 1.0]))
         );
-        assert_eq!(list.push([0.0, f32::NAN, 1.0], None), Err(Refusal::NotFinite));
+        assert_eq!(
+            list.push([0.0, f32::NAN, 1.0], None),
+            Err(Refusal::NotFinite)
+        );
         assert_eq!(list.points_m().len(), 1);
         assert_eq!(
             list.move_to(0, [0.0, 0.0, 2.5], Some(&FENCE)),
@@ -144,7 +147,8 @@ mod tests {
         for x in [0.0, 1.0, -1.0] {
             list.push([x, 0.0, 1.0], Some(&FENCE)).expect("inside");
         }
-        list.move_to(1, [1.0, 1.0, 1.5], Some(&FENCE)).expect("inside");
+        list.move_to(1, [1.0, 1.0, 1.5], Some(&FENCE))
+            .expect("inside");
         assert_eq!(list.remove(0), Ok([0.0, 0.0, 1.0]));
         assert_eq!(list.remove(7), Err(Refusal::NoSuchIndex(7)));
         assert_eq!(list.points_m(), &[[1.0, 1.0, 1.5], [-1.0, 0.0, 1.0]]);

@@ -99,13 +99,14 @@ impl PlotSample {
 
 /// Smallest and largest of a series, widened so a flat series still has a range.
 pub fn plot_range(values: impl IntoIterator<Item = f32>) -> Option<(f32, f32)> {
-    let (lo, hi) = values
-        .into_iter()
-        .filter(|v| v.is_finite())
-        .fold(None, |acc: Option<(f32, f32)>, v| match acc {
-            None => Some((v, v)),
-            Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
-        })?;
+    let (lo, hi) =
+        values
+            .into_iter()
+            .filter(|v| v.is_finite())
+            .fold(None, |acc: Option<(f32, f32)>, v| match acc {
+                None => Some((v, v)),
+                Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
+            })?;
     let pad = ((hi - lo) * 0.1).max(0.05);
     Some((lo - pad, hi + pad))
 }
@@ -132,7 +133,10 @@ impl Flash {
 pub fn flashes_for(kind: EventKind) -> bool {
     matches!(
         kind,
-        EventKind::Collision | EventKind::Landed | EventKind::EmergencyStop | EventKind::GeofenceBreach
+        EventKind::Collision
+            | EventKind::Landed
+            | EventKind::EmergencyStop
+            | EventKind::GeofenceBreach
     )
 }
 
@@ -498,7 +502,8 @@ mod tests {
         assert_eq!(s.apply_text(hello, 0.0), Ok(Reaction::Hello));
         assert!(s.scene.is_some() && s.replay.is_some());
         assert_eq!(s.events.len(), 1);
-        let reply = r#"{"kind":"reply","request":7,"error":{"code":"outside_geofence","message":"no"}}"#;
+        let reply =
+            r#"{"kind":"reply","request":7,"error":{"code":"outside_geofence","message":"no"}}"#;
         assert_eq!(
             s.apply_text(reply, 0.0),
             Ok(Reaction::Reply(7, Err("no".to_owned())))
@@ -581,6 +586,9 @@ mod tests {
 
     #[test]
     fn html_is_escaped() {
-        assert_eq!(escape_html("<b a=\"x\">&"), "&lt;b a=&quot;x&quot;&gt;&amp;");
+        assert_eq!(
+            escape_html("<b a=\"x\">&"),
+            "&lt;b a=&quot;x&quot;&gt;&amp;"
+        );
     }
 }

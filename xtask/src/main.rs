@@ -1,7 +1,11 @@
 //! `cargo xtask`: the commands a human or CI runs.
 //!
 //! - `cargo xtask test`: everything CI checks, in order, failing fast.
-//! - `cargo xtask run [-- ARGS]`: builds the `swarmdeck` binary (release) and runs it with ARGS.
+//! - `cargo xtask run [-- ARGS]`: builds the web console and the `swarmdeck` binary (release)
+//!   and runs it with ARGS.
+//! - `cargo xtask build-web`: builds the WASM console and assembles the site in `target/web/`.
+//! - `cargo xtask bench-web`: frame times of the console at 10, 100 and 1000 drones in headless
+//!   Chromium, and the gzipped WASM size.
 //! - `cargo xtask bench-peers [OUT]`: our simulator's throughput side by side with peer simulators.
 //!
 //! Only std and anyhow: this crate must build before anything else works.
@@ -17,6 +21,18 @@ use anyhow::{Context, Result, bail};
 /// Bare-metal target of the Crazyflie 2.x (STM32F405, Cortex-M4F).
 const FIRMWARE_TARGET: &str = "thumbv7em-none-eabihf";
 
+/// The browser's target.
+const WASM_TARGET: &str = "wasm32-unknown-unknown";
+
+/// The wasm-bindgen CLI version: must equal the `wasm-bindgen` crate's in `Cargo.lock`.
+const WASM_BINDGEN_VERSION: &str = "0.2.130";
+
+/// Debian's Chromium, which the browser tests drive.
+const CHROMIUM: &str = "/usr/bin/chromium";
+
+/// The browser tests' folder (own `package.json`), relative to the workspace root.
+const E2E_DIR: &str = "tests/e2e";
+
 /// The peer benchmark harness, relative to the workspace root (outside this repository).
 const PEERS_SCRIPT: &str = "../shared/bench/peers/bench_peers.sh";
 
@@ -29,7 +45,9 @@ usage: cargo xtask <command>
 commands:
   test               everything CI checks (fmt, clippy, firmware build, cflib venv, tests,
                      a 60 s fuzz run of the CRTP decoder, benches compile)
-  run [-- ARGS]      build the swarmdeck binary (release) and run it with ARGS
+  run [-- ARGS]      build the web console and the swarmdeck binary (release), run it with ARGS
+  build-web          build the WASM console (release) and assemble the site in target/web/
+  bench-web          frame time at 10, 100 and 1000 drones in headless Chromium, gzipped WASM size
   bench-peers [OUT]  build release, then run ../shared/bench/peers/bench_peers.sh with our
                      simulator in the same run (OUT defaults to out/bench-peers.jsonl;
                      SETS, PEERS, OURS_NS etc. are passed through to the script)
@@ -60,6 +78,8 @@ fn real_main() -> Result<()> {
             test()
         }
         Some("run") => run(&rest),
+        Some("build-web") => build_web().map(|_| ()),
+        Some("bench-web") => bench_web(),
         Some("bench-peers") => bench_peers(&rest),
         Some("help" | "-h" | "--help") => {
             print!("{USAGE}");
@@ -89,7 +109,7 @@ enum Action {
     /// `cargo ARGS` in the workspace root.
     Cargo(&'static [&'static str]),
     /// Any other program with its arguments.
-    #[allow(dead_code, reason = "for later steps: browser tests, Python interop")]
+    #[allow(dead_code, reason = "for later steps: Python interop")]
     Program(&'static str, &'static [&'static str]),
     /// Rust code.
     Func(fn() -> Result<()>),
@@ -154,8 +174,28 @@ fn test_steps() -> Vec<Step> {
             name: "benches compile",
             action: Action::Cargo(&["bench", "--workspace", "--no-run"]),
         },
-        // Later: web (wasm32 clippy + build), browser tests (tests/e2e), fuzz smoke runs,
-        // interop with the stock Python client.
+        Step {
+            name: "clippy (web, wasm32)",
+            action: Action::Cargo(&[
+                "clippy",
+                "-p",
+                "swarmdeck-web",
+                "--target",
+                WASM_TARGET,
+                "--",
+                "-D",
+                "warnings",
+            ]),
+        },
+        Step {
+            name: "build-web",
+            action: Action::Func(|| build_web().map(|_| ())),
+        },
+        Step {
+            name: "browser tests (tests/e2e, headless Chromium)",
+            action: Action::Func(browser_tests),
+        },
+        // Later: fuzz smoke runs, interop with the stock Python client.
     ]
 }
 
@@ -200,10 +240,16 @@ fn test() -> Result<()> {
     Ok(())
 }
 
-/// Installs the bare-metal target (idempotent); without rustup, checks it is in the sysroot.
+/// Installs the bare-metal and browser targets (idempotent).
 fn ensure_targets() -> Result<()> {
+    ensure_target(FIRMWARE_TARGET)?;
+    ensure_target(WASM_TARGET)
+}
+
+/// Installs one target (idempotent); without rustup, checks it is in the sysroot.
+fn ensure_target(target: &str) -> Result<()> {
     let mut rustup = Command::new("rustup");
-    rustup.args(["target", "add", FIRMWARE_TARGET]);
+    rustup.args(["target", "add", target]);
     match run_status(&mut rustup) {
         Ok(()) => Ok(()),
         Err(err) if which("rustup").is_none() => {
@@ -212,16 +258,16 @@ fn ensure_targets() -> Result<()> {
                 .output()
                 .context("running `rustc --print sysroot`")?;
             let sysroot = PathBuf::from(String::from_utf8_lossy(&out.stdout).trim());
-            let lib = sysroot.join("lib/rustlib").join(FIRMWARE_TARGET);
+            let lib = sysroot.join("lib/rustlib").join(target);
             if lib.is_dir() {
                 eprintln!(
-                    "rustup not found; {FIRMWARE_TARGET} is already in {}",
+                    "rustup not found; {target} is already in {}",
                     sysroot.display()
                 );
                 Ok(())
             } else {
                 Err(err.context(format!(
-                    "rustup not found and target {FIRMWARE_TARGET} is not installed in {}",
+                    "rustup not found and target {target} is not installed in {}",
                     sysroot.display()
                 )))
             }
@@ -299,14 +345,178 @@ fn run(args: &[OsString]) -> Result<()> {
     Ok(())
 }
 
-/// Hook: builds the WASM frontend (`web/`) once it exists, so `swarmdeck` can serve it.
+/// Builds the WASM frontend (`web/`) into `target/web/`, so `swarmdeck` can serve it.
 fn build_frontend() -> Result<()> {
-    if workspace_root().join("web/Cargo.toml").is_file() {
-        // Later: `cargo build -p swarmdeck-web --target wasm32-unknown-unknown --release`, then
-        // wasm-bindgen (pinned version, installed by xtask) into the served assets folder.
-        eprintln!("==> web/ exists but the frontend build is not wired into xtask yet");
+    build_web().map(|_| ())
+}
+
+// ---------------------------------------------------------------------------------------------
+// build-web, browser tests, bench-web
+// ---------------------------------------------------------------------------------------------
+
+/// The pinned wasm-bindgen CLI in `target/tools`, installed there when missing or of another
+/// version.
+fn ensure_wasm_bindgen() -> Result<PathBuf> {
+    let root = target_dir().join("tools");
+    let bin = root
+        .join("bin")
+        .join(format!("wasm-bindgen{}", env::consts::EXE_SUFFIX));
+    let version_ok = |bin: &Path| {
+        Command::new(bin)
+            .arg("--version")
+            .output()
+            .is_ok_and(|o| String::from_utf8_lossy(&o.stdout).contains(WASM_BINDGEN_VERSION))
+    };
+    if version_ok(&bin) {
+        return Ok(bin);
+    }
+    eprintln!(
+        "==> installing wasm-bindgen-cli {WASM_BINDGEN_VERSION} into {} (a few minutes, once)",
+        root.display()
+    );
+    // No `--locked`: the CLI's own lockfile names a crate version the registry here lacks.
+    run_status(cargo().args(["install", "--root"]).arg(&root).args([
+        "wasm-bindgen-cli",
+        "--version",
+        WASM_BINDGEN_VERSION,
+    ]))?;
+    if !version_ok(&bin) {
+        bail!(
+            "installed wasm-bindgen-cli but {} is not version {WASM_BINDGEN_VERSION}",
+            bin.display()
+        );
+    }
+    Ok(bin)
+}
+
+/// Copies the files of `from` into `to`, recursively.
+fn copy_tree(from: &Path, to: &Path) -> Result<()> {
+    std::fs::create_dir_all(to).with_context(|| format!("creating {}", to.display()))?;
+    for entry in std::fs::read_dir(from).with_context(|| format!("reading {}", from.display()))? {
+        let entry = entry?;
+        let dest = to.join(entry.file_name());
+        if entry.file_type()?.is_dir() {
+            copy_tree(&entry.path(), &dest)?;
+        } else {
+            std::fs::copy(entry.path(), &dest).with_context(|| {
+                format!("copying {} to {}", entry.path().display(), dest.display())
+            })?;
+        }
     }
     Ok(())
+}
+
+/// Builds `swarmdeck-web` for wasm32 (release), runs wasm-bindgen, and assembles the site in
+/// `target/web/` (`index.html`, CSS, `pkg/`). Returns the site folder.
+fn build_web() -> Result<PathBuf> {
+    let root = workspace_root();
+    ensure_target(WASM_TARGET)?;
+    let wasm_bindgen = ensure_wasm_bindgen()?;
+    eprintln!("==> building swarmdeck-web ({WASM_TARGET}, release)");
+    run_status(cargo().args([
+        "build",
+        "-p",
+        "swarmdeck-web",
+        "--target",
+        WASM_TARGET,
+        "--release",
+    ]))?;
+    let wasm = target_dir()
+        .join(WASM_TARGET)
+        .join("release")
+        .join("swarmdeck_web.wasm");
+    let site = target_dir().join("web");
+    if site.exists() {
+        std::fs::remove_dir_all(&site).with_context(|| format!("removing {}", site.display()))?;
+    }
+    run_status(
+        Command::new(&wasm_bindgen)
+            .args(["--target", "web", "--no-typescript", "--out-dir"])
+            .arg(site.join("pkg"))
+            .arg(&wasm),
+    )?;
+    copy_tree(&root.join("assets"), &site)?;
+    for needed in [
+        "index.html",
+        "style.css",
+        "pkg/swarmdeck_web.js",
+        "pkg/swarmdeck_web_bg.wasm",
+    ] {
+        if !site.join(needed).is_file() {
+            bail!("the site in {} lacks {needed}", site.display());
+        }
+    }
+    let wasm_bytes = std::fs::metadata(site.join("pkg/swarmdeck_web_bg.wasm"))?.len();
+    eprintln!(
+        "==> site in {} (WASM {:.2} MB)",
+        site.display(),
+        wasm_bytes as f64 / 1e6
+    );
+    Ok(site)
+}
+
+/// Installs Debian's Chromium when it is missing (the machines run as root).
+fn ensure_chromium() -> Result<()> {
+    if Path::new(CHROMIUM).is_file() {
+        return Ok(());
+    }
+    eprintln!("==> {CHROMIUM} missing: installing Debian's chromium");
+    if run_status(Command::new("apt-get").args(["install", "-y", "chromium"])).is_err() {
+        run_status(Command::new("apt-get").arg("update"))?;
+        run_status(Command::new("apt-get").args(["install", "-y", "chromium"]))?;
+    }
+    if !Path::new(CHROMIUM).is_file() {
+        bail!("installed chromium but {CHROMIUM} does not exist");
+    }
+    Ok(())
+}
+
+/// `npm ci` in `tests/e2e` unless its `node_modules` is already as locked.
+fn ensure_e2e_node_modules() -> Result<PathBuf> {
+    let dir = workspace_root().join(E2E_DIR);
+    let installed = dir.join("node_modules/.package-lock.json");
+    let lock = dir.join("package-lock.json");
+    let fresh = match (std::fs::metadata(&installed), std::fs::metadata(&lock)) {
+        (Ok(i), Ok(l)) => i.modified().ok() >= l.modified().ok(),
+        _ => false,
+    };
+    if !fresh {
+        run_status(
+            Command::new("npm")
+                .args(["ci", "--no-audit", "--no-fund"])
+                .current_dir(&dir),
+        )
+        .context("npm ci in tests/e2e")?;
+    }
+    Ok(dir)
+}
+
+/// The browser tests: headless Chromium against the real server with simulated drones.
+fn browser_tests() -> Result<()> {
+    ensure_chromium()?;
+    let dir = ensure_e2e_node_modules()?;
+    // The server the tests start (it serves target/web/, built by the step before).
+    run_status(cargo().args(["build", "-p", "swarmdeck-server", "--bin", "swarmdeck"]))?;
+    run_status(
+        Command::new("node")
+            .args(["--test", "--test-concurrency=1", "console.test.mjs"])
+            .env("SWARMDECK_ROOT", workspace_root())
+            .env("SWARMDECK_TARGET_DIR", target_dir())
+            .current_dir(&dir),
+    )
+}
+
+fn bench_web() -> Result<()> {
+    build_web()?;
+    ensure_chromium()?;
+    let dir = ensure_e2e_node_modules()?;
+    run_status(
+        Command::new("node")
+            .arg("bench.mjs")
+            .env("SWARMDECK_ROOT", workspace_root())
+            .env("SWARMDECK_TARGET_DIR", target_dir())
+            .current_dir(&dir),
+    )
 }
 
 /// Builds `swarmdeck` in release and returns the path of the binary.
