@@ -30,6 +30,10 @@ const FORCE_ARROW_M_PER_N: f32 = 5.0;
 const FORCE_FULL_SCALE_N: f32 = 0.1;
 /// Drag distance below which a press is a click [CSS px].
 const CLICK_SLOP_PX: f32 = 5.0;
+/// Above this many drones, trails are drawn shorter.
+const LOD_DRONES: usize = 200;
+/// Trail points drawn per drone above [`LOD_DRONES`].
+const LOD_TRAIL_POINTS: usize = 12;
 /// Rows shown at most in the drone table.
 const MAX_TABLE_ROWS: usize = 100;
 /// localStorage key of the gamepad mapping.
@@ -788,6 +792,12 @@ impl App {
                     .box_edges(o.min_m, o.max_m, [1.0, 0.7, 0.35, 1.0]);
             }
         }
+        // Level of detail: big swarms get shorter trails (the view is a carpet of them anyway).
+        let trail_points = if self.state.drones.len() > LOD_DRONES {
+            LOD_TRAIL_POINTS
+        } else {
+            state::TRAIL_POINTS
+        };
         for d in self.state.drones.values() {
             let selected = self.selection.contains(d.id);
             let colour = match d.status {
@@ -832,8 +842,11 @@ impl App {
             if self.show_trails
                 && let Some(trail) = self.state.trails.get(&d.id)
             {
-                self.lines
-                    .fading_polyline(trail.iter(), [colour[0], colour[1], colour[2], 0.7]);
+                let skip = trail.len().saturating_sub(trail_points);
+                self.lines.fading_polyline(
+                    trail.iter().skip(skip),
+                    [colour[0], colour[1], colour[2], 0.7],
+                );
             }
         }
         // Waypoint path: from the selection's centroid through the points.
@@ -1196,7 +1209,8 @@ impl App {
         let t0 = samples[0].t_s;
         let t1 = samples[samples.len() - 1].t_s.max(t0 + 1e-3);
         type Getter = fn(&state::PlotSample) -> f32;
-        let rows: [(&str, Vec<(Getter, &str, bool)>); 4] = [
+        type Series<'a> = Vec<(Getter, &'a str, bool)>;
+        let rows: [(&str, Series<'_>); 4] = [
             (
                 "position / setpoint [m]",
                 vec![
@@ -1522,7 +1536,8 @@ fn install_handlers(canvas: &web_sys::HtmlCanvasElement) {
 }
 
 fn start_frame_loop() {
-    let slot: Rc<RefCell<Option<Closure<dyn FnMut(f64)>>>> = Rc::new(RefCell::new(None));
+    type FrameCallback = Closure<dyn FnMut(f64)>;
+    let slot: Rc<RefCell<Option<FrameCallback>>> = Rc::new(RefCell::new(None));
     let again = slot.clone();
     *slot.borrow_mut() = Some(Closure::new(move |t_ms: f64| {
         with_app(|app| app.frame(t_ms / 1000.0));

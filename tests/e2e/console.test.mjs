@@ -1,0 +1,223 @@
+// The console end to end: headless Chromium (WebGL2 path) against the real `swarmdeck`
+// server with 4 simulated drones on a free port. Every wait is on a condition.
+import { describe, before, after, test } from 'node:test';
+import assert from 'node:assert/strict';
+import { copyFileSync } from 'node:fs';
+import { join } from 'node:path';
+import {
+  ARTEFACTS, ROOT, api, consoleState, freePort, launch, pixelStats, project, startServer, waitFor,
+} from './lib.mjs';
+
+const DRONES = 4;
+let port;
+let server;
+let browser;
+let page;
+const consoleLines = [];
+
+const shot = async (name) => {
+  const path = join(ARTEFACTS, `${name}.png`);
+  const png = await page.screenshot({ path });
+  return { png, path };
+};
+
+const drones = () => api(server.base, '/drones');
+const horizontal = (a, b) => Math.hypot(a[0] - b[0], a[1] - b[1]);
+
+// A fake standard-mapping gamepad whose state the test sets in window.__pad; real Gamepad and
+// GamepadButton prototypes, as the WASM side checks them.
+const FAKE_PAD = () => {
+  window.__pad = { axes: [0, 0, 0, 0], buttons: new Array(17).fill(false) };
+  const make = () => {
+    const buttons = window.__pad.buttons.map((p) => Object.create(GamepadButton.prototype, {
+      pressed: { get: () => p }, touched: { get: () => p }, value: { get: () => (p ? 1 : 0) },
+    }));
+    return Object.create(Gamepad.prototype, {
+      id: { get: () => 'Fake standard pad (e2e)' },
+      index: { get: () => 0 },
+      connected: { get: () => true },
+      mapping: { get: () => 'standard' },
+      timestamp: { get: () => performance.now() },
+      axes: { get: () => window.__pad.axes.slice() },
+      buttons: { get: () => buttons },
+    });
+  };
+  Object.defineProperty(Navigator.prototype, 'getGamepads', { value: () => [make(), null, null, null], configurable: true });
+};
+
+describe('console against the real server', () => {
+  before(async () => {
+    port = await freePort();
+    server = await startServer(port, { drones: DRONES });
+    browser = await launch();
+    page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+    page.on('console', (m) => consoleLines.push(`${m.type()}: ${m.text()}`));
+    page.on('pageerror', (e) => consoleLines.push(`pageerror: ${e.message}`));
+    await page.addInitScript(FAKE_PAD);
+    await page.goto(`${server.base}/?backend=gl`);
+    await page.waitForSelector('#view[data-ready="true"]', { timeout: 60000 });
+    await waitFor('telemetry in the page', async () => (await consoleState(page))?.telemetry_frames > 5);
+  });
+
+  after(async () => {
+    if (page) await shot('last').catch(() => {});
+    await browser?.close();
+    await server?.stop();
+    if (consoleLines.some((l) => l.includes('panicked') || l.startsWith('pageerror'))) {
+      console.log(consoleLines.join('\n'));
+    }
+  });
+
+  test('the page renders the scene with WebGL2', async () => {
+    assert.equal(await page.getAttribute('#view', 'data-backend'), 'WebGL2');
+    const { png } = await shot('01-rendered');
+    // The middle of the canvas, below the top bar and between the panels: grid, fence, drones.
+    const stats = await pixelStats(page, png, { x: 420, y: 60, w: 560, h: 480 });
+    assert.ok(stats.nonBackground > 2000, `only ${stats.nonBackground} drawn pixels`);
+    assert.ok(stats.distinctColours > 20, `only ${stats.distinctColours} colours`);
+    // A drone is drawn where the API says it is.
+    const d = (await drones())[0];
+    const at = await project(page, d.position_m);
+    const around = await pixelStats(page, png, { x: at.x - 6, y: at.y - 6, w: 12, h: 12 });
+    assert.ok(around.nonBackground > 10, `nothing drawn at drone ${d.id} (${JSON.stringify(at)})`);
+  });
+
+  test('the drone list matches GET /api/v1/drones', async () => {
+    const list = await drones();
+    assert.equal(list.length, DRONES);
+    const want = list.map((d) => String(d.id)).sort();
+    await waitFor('the table rows', async () => {
+      const ids = await page.$$eval('#drone-rows tr[data-id]', (rows) => rows.map((r) => r.dataset.id).sort());
+      return JSON.stringify(ids) === JSON.stringify(want);
+    });
+    for (const d of list) {
+      const name = await page.textContent(`#drone-${d.id} button`);
+      assert.equal(name.trim(), d.name);
+    }
+  });
+
+  test('take off all makes every drone rise, in the API and in the view', async () => {
+    const before = await drones();
+    await page.getByRole('button', { name: 'Take off all' }).click();
+    const up = await waitFor('every drone above 0.3 m', async () => {
+      const list = await drones();
+      return list.every((d) => d.position_m[2] > 0.3) && list;
+    }, { timeoutMs: 30000 });
+    // In the view: the drone is drawn at its new, higher place, above where it stood.
+    await waitFor('the table to show them airborne', async () => {
+      const st = await page.$$eval('#drone-rows tr[data-id] td.st', (c) => c.map((x) => x.textContent));
+      return st.length === DRONES && st.every((s) => s === 'flying' || s === 'taking off');
+    }, { timeoutMs: 20000 });
+    const { png } = await shot('02-took-off');
+    const d = up[0];
+    const ground = before.find((b) => b.id === d.id).position_m;
+    const pAir = await project(page, (await drones()).find((x) => x.id === d.id).position_m);
+    const pGround = await project(page, ground);
+    assert.ok(pAir.y < pGround.y - 10, 'the raised drone is drawn higher on screen');
+    const around = await pixelStats(page, png, { x: pAir.x - 6, y: pAir.y - 6, w: 12, h: 12 });
+    assert.ok(around.nonBackground > 10, 'a drone is drawn at its raised position');
+  });
+
+  test('waypoints outside the geofence are refused in the page; inside ones are listed', async () => {
+    const scene = await api(server.base, '/scene');
+    const g = scene.geofence;
+    // A floor point just outside the fence, in front of the camera.
+    const outside = await project(page, [g.max_m[0] + 0.6, (g.min_m[1] + g.max_m[1]) / 2, 0]);
+    await page.mouse.click(outside.x, outside.y, { modifiers: ['Alt'] });
+    await page.waitForSelector('#message[data-visible="true"]');
+    assert.match(await page.textContent('#message'), /outside the geofence/);
+    assert.equal(await page.locator('#wp-list li').count(), 0);
+    const inside = await project(page, [(g.min_m[0] + g.max_m[0]) / 2 - 0.5, g.min_m[1] + 0.5, 0]);
+    await page.mouse.click(inside.x, inside.y, { modifiers: ['Alt'] });
+    await waitFor('one waypoint in the list', async () => (await page.locator('#wp-list li').count()) === 1);
+    const st = await consoleState(page);
+    assert.equal(st.waypoints.length, 1);
+    assert.ok(horizontal(st.waypoints[0], [(g.min_m[0] + g.max_m[0]) / 2 - 0.5, g.min_m[1] + 0.5]) < 0.05);
+  });
+
+  test('a floor click sends the selected drone near where it was clicked', async () => {
+    const list = await drones();
+    const d = list[0];
+    const at = await project(page, d.position_m);
+    await page.mouse.click(at.x, at.y);
+    await waitFor('the drone to be selected', async () => JSON.stringify((await consoleState(page)).selected) === JSON.stringify([d.id]));
+    const scene = await api(server.base, '/scene');
+    const g = scene.geofence;
+    // A floor point inside the fence away from every drone (on screen and in the world).
+    let target = null;
+    for (const [dx, dy] of [[0.8, 0.6], [-0.8, 0.6], [0.8, -0.6], [-0.8, -0.6], [0, 1], [1, 0]]) {
+      const t = [d.position_m[0] + dx, d.position_m[1] + dy, 0];
+      if (t[0] < g.min_m[0] + 0.2 || t[0] > g.max_m[0] - 0.2 || t[1] < g.min_m[1] + 0.2 || t[1] > g.max_m[1] - 0.2) continue;
+      const pt = await project(page, t);
+      let clear = true;
+      for (const o of list) {
+        const po = await project(page, o.position_m);
+        if (Math.hypot(po.x - pt.x, po.y - pt.y) < 40) clear = false;
+      }
+      if (clear) { target = t; break; }
+    }
+    assert.ok(target, 'found a clear floor point');
+    const pt = await project(page, target);
+    await page.mouse.click(pt.x, pt.y);
+    await waitFor(`drone ${d.id} near ${target}`, async () => {
+      const now = (await drones()).find((x) => x.id === d.id);
+      return horizontal(now.position_m, target) < 0.2;
+    }, { timeoutMs: 30000 });
+    const others = (await drones()).filter((x) => x.id !== d.id);
+    for (const o of others) {
+      const was = list.find((x) => x.id === o.id);
+      assert.ok(horizontal(o.position_m, was.position_m) < 0.2, `drone ${o.id} stayed`);
+    }
+  });
+
+  test('a fake gamepad moves the selected drone', async () => {
+    const st = await consoleState(page);
+    assert.equal(st.selected.length, 1);
+    const id = st.selected[0];
+    const start = (await drones()).find((x) => x.id === id).position_m;
+    // Left stick fully forward (up is negative on a pad).
+    await page.evaluate(() => { window.__pad.axes = [0, -1, 0, 0]; });
+    await waitFor('the pad indicator', async () => (await page.getAttribute('#pad-status', 'data-active')) === 'true');
+    const moved = await waitFor('the drone to move 0.4 m', async () => {
+      const now = (await drones()).find((x) => x.id === id).position_m;
+      return horizontal(now, start) > 0.4 && now;
+    }, { timeoutMs: 20000 });
+    await page.evaluate(() => { window.__pad.axes = [0, 0, 0, 0]; });
+    // Forward is away from the eye: heading camera_yaw + π.
+    const yaw = st.camera_yaw_rad;
+    const fwd = [-Math.cos(yaw), -Math.sin(yaw)];
+    const along = (moved[0] - start[0]) * fwd[0] + (moved[1] - start[1]) * fwd[1];
+    assert.ok(along > 0.3, `moved ${along.toFixed(2)} m along the camera's forward`);
+    await waitFor('the pad indicator to go idle', async () => (await page.getAttribute('#pad-status', 'data-active')) === 'false');
+    // The console flying the swarm, for the README.
+    const { path } = await shot('03-flying');
+    copyFileSync(path, join(ROOT, 'docs', 'screenshot.png'));
+  });
+
+  test('the emergency stop button stops every drone', async () => {
+    await page.getByRole('button', { name: 'EMERGENCY STOP' }).click();
+    await waitFor('every drone emergency-stopped on the ground', async () => {
+      const list = await drones();
+      return list.every((d) => d.status === 'emergency_stop' && d.position_m[2] < 0.1);
+    }, { timeoutMs: 20000 });
+    await waitFor('the table to show it', async () => {
+      const st = await page.$$eval('#drone-rows tr[data-id] td.st', (c) => c.map((x) => x.textContent));
+      return st.every((s) => s === 'emergency stop');
+    });
+    await shot('04-stopped');
+  });
+
+  test('the console reconnects after a server restart', async () => {
+    const framesBefore = (await consoleState(page)).telemetry_frames;
+    await server.stop();
+    await page.waitForSelector('#conn[data-state="disconnected"]', { timeout: 15000 });
+    server = await startServer(port, { drones: DRONES, log: 'server-restarted.log' });
+    await page.waitForSelector('#conn[data-state="connected"]', { timeout: 30000 });
+    await waitFor('fresh telemetry', async () => (await consoleState(page)).telemetry_frames > framesBefore + 10);
+    // The restarted server's drones are on the ground again, and the page shows them.
+    await waitFor('idle drones in the table', async () => {
+      const st = await page.$$eval('#drone-rows tr[data-id] td.st', (c) => c.map((x) => x.textContent));
+      return st.length === DRONES && st.every((s) => s !== 'emergency stop');
+    });
+  });
+});
