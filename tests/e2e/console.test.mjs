@@ -21,6 +21,16 @@ const shot = async (name) => {
   return { png, path };
 };
 
+// page.mouse.click takes no modifiers: hold Alt on the keyboard around the click.
+const altClick = async (p) => {
+  await page.keyboard.down('Alt');
+  await page.mouse.click(p.x, p.y);
+  await page.keyboard.up('Alt');
+};
+
+// The part of the canvas no panel covers (1280×800 viewport).
+const inView = (p) => p.x > 420 && p.x < 990 && p.y > 60 && p.y < 560;
+
 const drones = () => api(server.base, '/drones');
 const horizontal = (a, b) => Math.hypot(a[0] - b[0], a[1] - b[1]);
 
@@ -123,16 +133,18 @@ describe('console against the real server', () => {
     const g = scene.geofence;
     // A floor point just outside the fence, in front of the camera.
     const outside = await project(page, [g.max_m[0] + 0.6, (g.min_m[1] + g.max_m[1]) / 2, 0]);
-    await page.mouse.click(outside.x, outside.y, { modifiers: ['Alt'] });
+    await altClick(outside);
     await page.waitForSelector('#message[data-visible="true"]');
     assert.match(await page.textContent('#message'), /outside the geofence/);
     assert.equal(await page.locator('#wp-list li').count(), 0);
-    const inside = await project(page, [(g.min_m[0] + g.max_m[0]) / 2 - 0.5, g.min_m[1] + 0.5, 0]);
-    await page.mouse.click(inside.x, inside.y, { modifiers: ['Alt'] });
+    const wp = [(g.min_m[0] + g.max_m[0]) / 2 - 0.4, (g.min_m[1] + g.max_m[1]) / 2 + 0.3, 0];
+    const inside = await project(page, wp);
+    assert.ok(inView(inside), `waypoint spot ${JSON.stringify(inside)} is not in the open view`);
+    await altClick(inside);
     await waitFor('one waypoint in the list', async () => (await page.locator('#wp-list li').count()) === 1);
     const st = await consoleState(page);
     assert.equal(st.waypoints.length, 1);
-    assert.ok(horizontal(st.waypoints[0], [(g.min_m[0] + g.max_m[0]) / 2 - 0.5, g.min_m[1] + 0.5]) < 0.05);
+    assert.ok(horizontal(st.waypoints[0], wp) < 0.05);
   });
 
   test('a floor click sends the selected drone near where it was clicked', async () => {
@@ -149,7 +161,7 @@ describe('console against the real server', () => {
       const t = [d.position_m[0] + dx, d.position_m[1] + dy, 0];
       if (t[0] < g.min_m[0] + 0.2 || t[0] > g.max_m[0] - 0.2 || t[1] < g.min_m[1] + 0.2 || t[1] > g.max_m[1] - 0.2) continue;
       const pt = await project(page, t);
-      let clear = true;
+      let clear = inView(pt);
       for (const o of list) {
         const po = await project(page, o.position_m);
         if (Math.hypot(po.x - pt.x, po.y - pt.y) < 40) clear = false;
