@@ -30,7 +30,7 @@ const FORCE_ARROW_M_PER_N: f32 = 5.0;
 const FORCE_FULL_SCALE_N: f32 = 0.1;
 /// Drag distance below which a press is a click [CSS px].
 const CLICK_SLOP_PX: f32 = 5.0;
-/// Above this many drones, trails are drawn shorter.
+/// Above this many drones, trails are drawn shorter and drones with a simpler mesh.
 const LOD_DRONES: usize = 200;
 /// Trail points drawn per drone above [`LOD_DRONES`].
 const LOD_TRAIL_POINTS: usize = 12;
@@ -907,7 +907,13 @@ impl App {
         self.build_scene(now);
         let view_proj = self.camera.view_proj(w / h);
         let meshes = &self.renderer.meshes;
-        let (drone, cube, marker) = (meshes.drone, meshes.cube, meshes.marker);
+        // Level of detail: big swarms get the simpler drone mesh.
+        let drone = if self.state.drones.len() > LOD_DRONES {
+            meshes.drone_low
+        } else {
+            meshes.drone
+        };
+        let (cube, marker) = (meshes.cube, meshes.marker);
         let batches = [
             Batch {
                 mesh: cube,

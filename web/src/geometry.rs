@@ -229,6 +229,9 @@ pub struct Meshes {
     pub floats: Vec<f32>,
     /// A quadrotor, body x forward (the front arms lighter), about 0.1 m across.
     pub drone: MeshRange,
+    /// The quadrotor at low detail (big swarms): body and two crossed arms, the front arm
+    /// lighter.
+    pub drone_low: MeshRange,
     /// A unit cube from -0.5 to 0.5 (obstacles).
     pub cube: MeshRange,
     /// A marker of radius 1 (setpoints, waypoints, flashes).
@@ -257,6 +260,25 @@ impl Meshes {
             count: b.vertices() - start,
         };
         let start = b.vertices();
+        b.cuboid([0.0, 0.0, 0.0], [0.02, 0.015, 0.008], 1.0);
+        let (s, c) = core::f32::consts::FRAC_PI_4.sin_cos();
+        for (dir, shade) in [([c, s], 1.2f32), ([c, -s], 0.6f32)] {
+            // An arm along `dir` through the centre, as a box rotated about z.
+            let mut arm = MeshBuilder::default();
+            arm.cuboid([0.0; 3], [0.05, 0.006, 0.004], shade);
+            for v in arm.floats.chunks(MESH_FLOATS) {
+                let rot = |x: f32, y: f32| [x * dir[0] - y * dir[1], x * dir[1] + y * dir[0]];
+                let p = rot(v[0], v[1]);
+                let n = rot(v[3], v[4]);
+                b.floats
+                    .extend_from_slice(&[p[0], p[1], v[2], n[0], n[1], v[5], v[6]]);
+            }
+        }
+        let drone_low = MeshRange {
+            first: start,
+            count: b.vertices() - start,
+        };
+        let start = b.vertices();
         b.cuboid([0.0; 3], [0.5; 3], 1.0);
         let cube = MeshRange {
             first: start,
@@ -271,6 +293,7 @@ impl Meshes {
         Self {
             floats: b.floats,
             drone,
+            drone_low,
             cube,
             marker,
         }
@@ -339,6 +362,8 @@ mod tests {
     fn meshes_are_whole_triangles_with_unit_normals() {
         let m = Meshes::build();
         assert_eq!(m.cube.count, 36);
+        assert_eq!(m.drone_low.count, 3 * 36);
+        assert!(m.drone_low.count * 3 <= m.drone.count);
         assert_eq!(m.marker.count, 24);
         assert_eq!(m.drone.first, 0);
         assert_eq!(
