@@ -9,6 +9,8 @@
 //! | POST | `/api/v1/swarm/commands` | `Command` (+ `"drones": [ids]`) → `CommandReply` |
 //! | GET | `/api/v1/scene` | `Scene` |
 //! | GET | `/api/v1/events` | `[Event]` (the last ones) |
+//! | GET | `/api/v1/replay` | `ReplayStatus` (servers started with `--replay FILE`) |
+//! | POST | `/api/v1/replay` | `ReplayControl` (`{"action": "play"\|"pause"\|"seek", "position_s": …}`) → `ReplayStatus` |
 //! | POST | `/api/v1/sim/step` | `{"seconds": s}` → `{"t_s": …}` (lock-stepped servers) |
 //! | POST | `/api/v1/sim/faults` | `SimFault` → `{}` (simulated drones) |
 //! | GET | `/api/v1/ws` | WebSocket: `ServerMessage`s out, `ClientMessage`s in |
@@ -167,6 +169,7 @@ pub fn router(hub: Hub, config: ApiConfig) -> Router {
         .route("/swarm/commands", post(swarm_command))
         .route("/scene", get(scene))
         .route("/events", get(events))
+        .route("/replay", get(replay_status).post(replay_control))
         .route("/sim/step", post(sim_step))
         .route("/sim/faults", post(sim_fault))
         .route("/ws", get(ws))
@@ -302,6 +305,26 @@ async fn sim_step(State(state): State<AppState>, req: Request) -> Result<Respons
     Ok(Json(serde_json::json!({ "t_s": t_s })).into_response())
 }
 
+async fn replay_status(State(state): State<AppState>) -> Result<Response, Failure> {
+    state
+        .hub
+        .replay_status()
+        .map(|s| Json(s).into_response())
+        .ok_or_else(|| {
+            fail(
+                ErrorCode::NotReplaying,
+                "this server is not replaying a recording",
+            )
+        })
+}
+
+async fn replay_control(State(state): State<AppState>, req: Request) -> Result<Response, Failure> {
+    let body = body_bytes(req).await?;
+    let control: swarmdeck_protocol::console::ReplayControl = parse_json(&body)?;
+    let status = state.hub.replay(control).await?;
+    Ok(Json(status).into_response())
+}
+
 async fn sim_fault(State(state): State<AppState>, req: Request) -> Result<Response, Failure> {
     let body = body_bytes(req).await?;
     let fault: SimFault = parse_json(&body)?;
@@ -368,7 +391,7 @@ async fn client(socket: WebSocket, hub: Hub) {
     let hello = ServerMessage::Hello {
         server_version: env!("CARGO_PKG_VERSION").to_owned(),
         scene: hub.scene.clone(),
-        replay: None,
+        replay: hub.replay_status(),
         events: hub
             .recent_events
             .lock()
@@ -479,13 +502,20 @@ async fn answer(hub: &Hub, text: &str) -> ServerMessage {
                 error: Some(e),
             },
         },
-        ClientMessage::Replay { request, .. } => ServerMessage::Reply {
-            request,
-            ok: None,
-            error: Some(ApiError::new(
-                ErrorCode::NotReplaying,
-                "this server is not replaying a recording",
-            )),
+        ClientMessage::Replay { request, control } => match hub.replay(control).await {
+            Ok(_) => ServerMessage::Reply {
+                request,
+                ok: Some(swarmdeck_protocol::console::CommandReply {
+                    drones: Vec::new(),
+                    command: "replay".to_owned(),
+                }),
+                error: None,
+            },
+            Err(e) => ServerMessage::Reply {
+                request,
+                ok: None,
+                error: Some(e),
+            },
         },
     }
 }

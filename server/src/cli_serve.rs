@@ -23,8 +23,8 @@ use swarmdeck_protocol::console::Aabb;
 use swarmdeck_server::api::ApiConfig;
 use swarmdeck_server::link::{AnyLink, LinkUri};
 use swarmdeck_server::mocap::MocapUri;
-use swarmdeck_server::record::{Recorder, RecorderTask};
-use swarmdeck_server::runtime::Observer;
+use swarmdeck_server::record::{Recorder, RecorderTask, Recording};
+use swarmdeck_server::runtime::{Observer, Runtime};
 use swarmdeck_server::runtime::{Pace, RuntimeConfig};
 use swarmdeck_server::serve::Server;
 use swarmdeck_server::swarm::SwarmConfig;
@@ -52,6 +52,10 @@ pub struct ServeArgs {
     /// Record every flight (telemetry, commands, events) to an MCAP file in DIR.
     #[arg(long, value_name = "DIR")]
     record: Option<PathBuf>,
+    /// Replay a recording (an MCAP file made with --record) to the console instead of flying,
+    /// with play, pause and seek.
+    #[arg(long, value_name = "FILE")]
+    replay: Option<PathBuf>,
     /// A TOML file with these settings (the command line wins).
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
@@ -255,12 +259,31 @@ pub fn run(args: ServeArgs) -> Result<()> {
             web_dir: web_dir.clone(),
             allowed_origins,
         };
-        let server = Server::start(rt_config, api, listen, observers).await?;
+        let server = match &args.replay {
+            None => Server::start(rt_config, api, listen, observers).await?,
+            Some(path) => {
+                let recording = Recording::open(path)
+                    .with_context(|| format!("--replay {}", path.display()))?;
+                let rt = Runtime::new(RuntimeConfig {
+                    drones: 1,
+                    ..rt_config
+                })?
+                .with_replay(recording)?;
+                Server::start_runtime(rt, api, listen).await?
+            }
+        };
         let mut out = std::io::stdout().lock();
         let query = token
             .as_ref()
             .map(|t| format!("?token={t}"))
             .unwrap_or_default();
+        if let Some(status) = server.hub.replay_status() {
+            writeln!(
+                out,
+                "swarmdeck: replaying {} ({:.1} s): play, pause and seek in the console or POST /api/v1/replay",
+                status.file, status.duration_s
+            )?;
+        } else {
         writeln!(
             out,
             "swarmdeck: {drones} simulated drones on the simulated radio, {}",
@@ -270,6 +293,7 @@ pub fn run(args: ServeArgs) -> Result<()> {
                 Pace::RealTime { scale } => format!("{scale}× real time"),
             }
         )?;
+        }
         if web_dir.is_none() {
             writeln!(
                 out,

@@ -73,6 +73,7 @@ pub fn document() -> String {
                 "Event": {"type": "object", "properties": {"t_s": {"type": "number"}, "drone": {"type": "integer"}, "kind": {"type": "string"}, "severity": {"enum": ["info", "warning", "error"]}, "message": {"type": "string"}}},
                 "Aabb": {"type": "object", "properties": {"min_m": vec3("[m]"), "max_m": vec3("[m]")}},
                 "Scene": {"type": "object", "properties": {"geofence": {"$ref": "#/components/schemas/Aabb"}, "obstacles": {"type": "array", "items": {"$ref": "#/components/schemas/Aabb"}}, "manual_speed_m_s": {"type": "number"}}},
+                "ReplayStatus": {"type": "object", "properties": {"file": {"type": "string"}, "duration_s": {"type": "number"}, "position_s": {"type": "number"}, "paused": {"type": "boolean"}}},
                 "SimFault": {"type": "object", "properties": {"drone": {"type": "integer"}, "link_lost": {"type": "boolean"}, "mocap_lost": {"type": "boolean"}, "battery_offset_v": {"type": "number"}}, "required": ["drone"], "additionalProperties": false}
             }
         },
@@ -89,6 +90,13 @@ pub fn document() -> String {
                 "responses": ok(json!({"$ref": "#/components/schemas/CommandReply"}), "accepted")}},
             "/scene": {"get": {"summary": "geofence, obstacles, manual speed", "responses": ok(json!({"$ref": "#/components/schemas/Scene"}), "scene")}},
             "/events": {"get": {"summary": "the last events", "responses": ok(json!({"type": "array", "items": {"$ref": "#/components/schemas/Event"}}), "events")}},
+            "/replay": {
+                "get": {"summary": "replay state (servers started with --replay FILE)", "responses": ok(json!({"$ref": "#/components/schemas/ReplayStatus"}), "state")},
+                "post": {"summary": "replay controls", "requestBody": {"required": true, "content": {"application/json": {"schema": {"oneOf": [
+                    {"type": "object", "properties": {"action": {"const": "play"}}, "required": ["action"], "additionalProperties": false},
+                    {"type": "object", "properties": {"action": {"const": "pause"}}, "required": ["action"], "additionalProperties": false},
+                    {"type": "object", "properties": {"action": {"const": "seek"}, "position_s": {"type": "number", "minimum": 0}}, "required": ["action", "position_s"], "additionalProperties": false}]}}}},
+                    "responses": ok(json!({"$ref": "#/components/schemas/ReplayStatus"}), "new state")}},
             "/sim/step": {"post": {"summary": "lock-stepped server: run this much flight time", "requestBody": {"required": true, "content": {"application/json": {"schema": {"type": "object", "properties": {"seconds": {"type": "number", "exclusiveMinimum": 0, "maximum": 600}}, "required": ["seconds"], "additionalProperties": false}}}},
                 "responses": ok(json!({"type": "object", "properties": {"t_s": {"type": "number"}}}), "flight time reached")}},
             "/sim/faults": {"post": {"summary": "simulated drones: take out of radio range, hide from the mocap, lower the battery", "requestBody": {"required": true, "content": {"application/json": {"schema": {"$ref": "#/components/schemas/SimFault"}}}},

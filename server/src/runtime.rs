@@ -30,7 +30,7 @@ use swarmdeck_firmware::{FlightState, Params, Quat};
 use swarmdeck_protocol::commander::{FullState, MetaCommand, Setpoint as WireSetpoint};
 use swarmdeck_protocol::console::{
     Aabb, ApiError, Command, CommandReply, DroneState, ErrorCode, Event, EventKind, FlightStatus,
-    Scene, ServerMessage, Severity, TelemetryFrame,
+    ReplayControl, ReplayStatus, Scene, ServerMessage, Severity, TelemetryFrame,
 };
 use swarmdeck_protocol::high_level::{HighLevel, TakeoffLand};
 use swarmdeck_protocol::supervisor::SupervisorCommand;
@@ -43,6 +43,7 @@ use crate::link::sim::{SimChannel, SimLink};
 use crate::link::sim_world::WorldRadio;
 use crate::link::{DataRate, Delivery, Link, RadioAddress};
 use crate::radio_scheduler::{RadioScheduler, SchedulerConfig, Target};
+use crate::record::{Recording, ReplayItem, Replayer};
 use crate::swarm::{Action, Observed, SwarmConfig, SwarmManager};
 
 /// How flight time relates to the wall clock.
@@ -149,6 +150,13 @@ pub enum Request {
         /// The answer.
         reply: oneshot::Sender<Result<f64, ApiError>>,
     },
+    /// Replay controls (replay mode only).
+    Replay {
+        /// What to do.
+        control: ReplayControl,
+        /// The new replay state.
+        reply: oneshot::Sender<Result<ReplayStatus, ApiError>>,
+    },
     /// Simulator truth, for tests that check outcomes in the world itself.
     Truth {
         /// The answer.
@@ -203,6 +211,8 @@ pub struct Hub {
     pub scene: Scene,
     /// The pacing.
     pub pace: Pace,
+    /// The replay state, when the server replays a recording instead of flying.
+    pub replay: Arc<Mutex<Option<ReplayStatus>>>,
 }
 
 /// Telemetry frames buffered per WebSocket client before old ones are dropped.
@@ -247,6 +257,21 @@ impl Hub {
             .await
             .map_err(|_| stopped())?;
         rx.await.map_err(|_| stopped())
+    }
+
+    /// Replay controls.
+    pub async fn replay(&self, control: ReplayControl) -> Result<ReplayStatus, ApiError> {
+        let (tx, rx) = oneshot::channel();
+        self.requests
+            .send(Request::Replay { control, reply: tx })
+            .await
+            .map_err(|_| stopped())?;
+        rx.await.map_err(|_| stopped())?
+    }
+
+    /// The replay state, if replaying.
+    pub fn replay_status(&self) -> Option<ReplayStatus> {
+        self.replay.lock().ok().and_then(|r| r.clone())
     }
 
     /// Injects a simulator fault.
@@ -644,6 +669,10 @@ pub struct Runtime {
     seq: u64,
     observed: Vec<Observed>,
     states: Vec<DroneState>,
+    /// Replaying a recording instead of flying.
+    replayer: Option<Replayer>,
+    /// When the replay state was last broadcast [s of flight time].
+    replay_published_s: f64,
 }
 
 impl std::fmt::Debug for Runtime {
@@ -716,6 +745,7 @@ impl Runtime {
             recent_events: Arc::new(Mutex::new(VecDeque::new())),
             scene,
             pace: config.pace,
+            replay: Arc::new(Mutex::new(None)),
         };
         let mut rt = Self {
             manager,
@@ -729,11 +759,94 @@ impl Runtime {
             seq: 0,
             observed: Vec::new(),
             states: Vec::new(),
+            replayer: None,
+            replay_published_s: f64::NEG_INFINITY,
             config,
         };
         rt.observe_all();
         rt.publish_snapshot();
         Ok(rt)
+    }
+
+    /// Replays `recording` instead of flying: the telemetry and events of the recording go to
+    /// the clients at their recorded pace, with play, pause and seek; commands are refused. The
+    /// replay starts playing. Needs [`Pace::RealTime`].
+    pub fn with_replay(mut self, recording: Recording) -> Result<Self, RuntimeError> {
+        if self.config.pace == Pace::Lockstep {
+            return Err(RuntimeError::Config(
+                "a replay runs in real time, not lock-stepped".to_owned(),
+            ));
+        }
+        let mut replayer = Replayer::new(recording);
+        replayer.play();
+        self.states = replayer
+            .recording()
+            .telemetry
+            .first()
+            .map(|f| f.drones.clone())
+            .unwrap_or_default();
+        self.set_replay_status(replayer.status());
+        self.replayer = Some(replayer);
+        self.publish_snapshot();
+        Ok(self)
+    }
+
+    fn set_replay_status(&mut self, status: ReplayStatus) {
+        if let Ok(mut r) = self.hub.replay.lock() {
+            *r = Some(status.clone());
+        }
+        if let Ok(json) = serde_json::to_string(&ServerMessage::Replay { status }) {
+            let _ = self.hub.events.send(Arc::from(json));
+        }
+    }
+
+    /// One period of a replay: what the recording had in it.
+    fn replay_period(&mut self, wall_dt_s: f64) {
+        let Some(replayer) = self.replayer.as_mut() else {
+            return;
+        };
+        let items = replayer.advance(wall_dt_s);
+        let status = replayer.status();
+        for item in items {
+            match item {
+                ReplayItem::Telemetry(frame) => {
+                    self.t_s = frame.t_s;
+                    self.states = frame.drones;
+                    self.publish_telemetry();
+                }
+                ReplayItem::Event(event) => self.manager_event(event),
+            }
+        }
+        // Every 0.25 s of replay, and once when it pauses (at its end, say).
+        let moved = (status.position_s - self.replay_published_s).abs() >= 0.25;
+        let unchanged = self.hub.replay_status().is_some_and(|s| s == status);
+        if (moved || status.paused) && !unchanged {
+            self.replay_published_s = status.position_s;
+            self.set_replay_status(status);
+        }
+        self.publish_snapshot();
+    }
+
+    fn replay_control(&mut self, control: ReplayControl) -> Result<ReplayStatus, ApiError> {
+        let Some(replayer) = self.replayer.as_mut() else {
+            return Err(ApiError::new(
+                ErrorCode::NotReplaying,
+                "this server is flying, not replaying a recording (start it with --replay FILE)",
+            ));
+        };
+        match control {
+            ReplayControl::Play {} => replayer.play(),
+            ReplayControl::Pause {} => replayer.pause(),
+            ReplayControl::Seek { position_s } => replayer
+                .seek(position_s)
+                .map_err(|e| ApiError::new(ErrorCode::InvalidValue, e.to_string()))?,
+        }
+        let status = replayer.status();
+        self.replay_published_s = status.position_s;
+        self.set_replay_status(status.clone());
+        // A seek shows its frame at once, even when paused.
+        self.replay_period(0.0);
+        Ok(status)
     }
 
     /// The handle the API uses.
@@ -805,6 +918,11 @@ impl Runtime {
     /// Runs one control period.
     pub async fn run_period(&mut self) {
         let dt = self.period_s();
+        if self.replayer.is_some() {
+            // Recorded time runs at the pace's scale, as flight time would.
+            self.replay_period(dt);
+            return;
+        }
         let actions = self.manager.update(self.t_s, dt, &self.observed);
         for (i, a) in &actions {
             self.backend.send(*i, a);
@@ -889,6 +1007,17 @@ impl Runtime {
         request: Request,
     ) -> Option<(f64, oneshot::Sender<Result<f64, ApiError>>)> {
         match request {
+            Request::Command { reply, .. } if self.replayer.is_some() => {
+                let _ = reply.send(Err(ApiError::new(
+                    ErrorCode::InvalidState,
+                    "replaying a recording: commands are not accepted",
+                )));
+                None
+            }
+            Request::Replay { control, reply } => {
+                let _ = reply.send(self.replay_control(control));
+                None
+            }
             Request::Command {
                 drones,
                 command,

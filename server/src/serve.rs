@@ -48,12 +48,21 @@ impl Server {
         listen: SocketAddr,
         observers: Vec<Box<dyn Observer>>,
     ) -> Result<Self, ServeError> {
-        if !listen.ip().is_loopback() && api.token.is_none() {
-            return Err(ServeError::NeedsToken(listen));
-        }
         let mut rt = Runtime::new(runtime)?;
         for o in observers {
             rt.add_observer(o);
+        }
+        Self::start_runtime(rt, api, listen).await
+    }
+
+    /// Serves a runtime built by the caller (e.g. one replaying a recording).
+    pub async fn start_runtime(
+        rt: Runtime,
+        api: ApiConfig,
+        listen: SocketAddr,
+    ) -> Result<Self, ServeError> {
+        if !listen.ip().is_loopback() && api.token.is_none() {
+            return Err(ServeError::NeedsToken(listen));
         }
         let hub = rt.hub();
         let listener = TcpListener::bind(listen)
