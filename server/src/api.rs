@@ -9,6 +9,7 @@
 //! | POST | `/api/v1/swarm/commands` | `Command` (+ `"drones": [ids]`) → `CommandReply` |
 //! | GET | `/api/v1/scene` | `Scene` |
 //! | GET | `/api/v1/events` | `[Event]` (the last ones) |
+//! | GET | `/api/v1/stats` | link and mocap statistics, mocap-to-radio latency (every second) |
 //! | GET | `/api/v1/replay` | `ReplayStatus` (servers started with `--replay FILE`) |
 //! | POST | `/api/v1/replay` | `ReplayControl` (`{"action": "play"\|"pause"\|"seek", "position_s": …}`) → `ReplayStatus` |
 //! | POST | `/api/v1/sim/step` | `{"seconds": s}` → `{"t_s": …}` (lock-stepped servers) |
@@ -169,6 +170,7 @@ pub fn router(hub: Hub, config: ApiConfig) -> Router {
         .route("/swarm/commands", post(swarm_command))
         .route("/scene", get(scene))
         .route("/events", get(events))
+        .route("/stats", get(stats))
         .route("/replay", get(replay_status).post(replay_control))
         .route("/sim/step", post(sim_step))
         .route("/sim/faults", post(sim_fault))
@@ -280,6 +282,16 @@ async fn swarm_command(State(state): State<AppState>, req: Request) -> Result<Re
 
 async fn scene(State(state): State<AppState>) -> impl IntoResponse {
     Json(state.hub.scene.clone())
+}
+
+async fn stats(State(state): State<AppState>) -> impl IntoResponse {
+    let stats = state
+        .hub
+        .stats
+        .lock()
+        .map(|s| s.clone())
+        .unwrap_or_default();
+    Json(stats)
 }
 
 async fn events(State(state): State<AppState>) -> impl IntoResponse {

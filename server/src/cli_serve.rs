@@ -22,7 +22,8 @@ use anyhow::{Context, Result, bail};
 use swarmdeck_protocol::console::Aabb;
 use swarmdeck_server::api::ApiConfig;
 use swarmdeck_server::link::{AnyLink, LinkUri};
-use swarmdeck_server::mocap::MocapUri;
+use swarmdeck_server::mocap::{self, BodyMap, MocapUri};
+use swarmdeck_server::real::RealBackend;
 use swarmdeck_server::record::{Recorder, RecorderTask, Recording};
 use swarmdeck_server::runtime::{Observer, Runtime};
 use swarmdeck_server::runtime::{Pace, RuntimeConfig};
@@ -208,22 +209,37 @@ pub fn run(args: ServeArgs) -> Result<()> {
             let link = AnyLink::open(&uri).await.with_context(|| uri.to_string())?;
             real.push((uri, link));
         }
-        if let Some((uri, _)) = real.first() {
-            bail!(
-                "{uri}: the link opens, but flying real drones from the mission server is not \
-                 implemented yet; use `swarmdeck link-check` to test links, and `--link sim`"
-            );
-        }
         let mocap_uri: MocapUri = mocap
             .parse()
             .map_err(|e| anyhow::anyhow!("--mocap {mocap}: {e}"))?;
-        if mocap_uri != MocapUri::Sim {
-            bail!(
-                "--mocap {mocap}: external motion capture feeds real drones, and flying real \
-                 drones from the mission server is not implemented yet; the simulated swarm \
-                 uses the simulator's mocap (sim)"
-            );
+        if !real.is_empty() && links.iter().any(|l| l == "sim") {
+            bail!("--link sim and real links cannot be mixed in one server");
         }
+        let real_backend = if real.is_empty() {
+            if mocap_uri != MocapUri::Sim {
+                bail!(
+                    "--mocap {mocap}: the simulated swarm uses the simulator's mocap; an \
+                     external mocap source is for real links (--link radio://… or udp://…)"
+                );
+            }
+            None
+        } else {
+            if mocap_uri == MocapUri::Sim {
+                bail!(
+                    "real drones need a motion-capture source: --mocap natnet://HOST, \
+                     vicon-udp://:PORT or replay:FILE"
+                );
+            }
+            let handle = mocap::start(&mocap_uri, BodyMap::new())
+                .await
+                .with_context(|| format!("--mocap {mocap}"))?;
+            let uris: Vec<LinkUri> = real.into_iter().map(|(u, _)| u).collect();
+            Some(
+                RealBackend::open(&uris, handle, RuntimeConfig::default().link_timeout_s)
+                    .await
+                    .context("opening the links")?,
+            )
+        };
         let mut observers: Vec<Box<dyn Observer>> = Vec::new();
         let mut recorder = None;
         if let Some(dir) = &record {
@@ -259,9 +275,17 @@ pub fn run(args: ServeArgs) -> Result<()> {
             web_dir: web_dir.clone(),
             allowed_origins,
         };
-        let server = match &args.replay {
-            None => Server::start(rt_config, api, listen, observers).await?,
-            Some(path) => {
+        let server = match (&args.replay, real_backend) {
+            (Some(_), Some(_)) => bail!("--replay and real links cannot be combined"),
+            (None, Some(backend)) => {
+                let mut rt = Runtime::with_real(rt_config, backend)?;
+                for o in observers {
+                    rt.add_observer(o);
+                }
+                Server::start_runtime(rt, api, listen).await?
+            }
+            (None, None) => Server::start(rt_config, api, listen, observers).await?,
+            (Some(path), None) => {
                 let recording = Recording::open(path)
                     .with_context(|| format!("--replay {}", path.display()))?;
                 let rt = Runtime::new(RuntimeConfig {

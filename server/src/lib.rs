@@ -15,6 +15,7 @@ pub mod link;
 pub mod mocap;
 mod openapi;
 pub mod radio_scheduler;
+pub mod real;
 pub mod record;
 pub mod runtime;
 pub mod serve;

@@ -88,6 +88,7 @@ pub fn document() -> String {
             "/swarm/commands": {"post": {"summary": "command a selection (\"drones\": [ids] beside \"type\") or every drone; goto and waypoints move a selection as a formation",
                 "requestBody": {"required": true, "content": {"application/json": {"schema": {"allOf": [{"$ref": "#/components/schemas/Command"}], "properties": {"drones": {"type": "array", "items": {"type": "integer"}}}}}}},
                 "responses": ok(json!({"$ref": "#/components/schemas/CommandReply"}), "accepted")}},
+            "/stats": {"get": {"summary": "link and mocap statistics; with real links, the mocap-to-radio latency (p50, p99) of pose broadcasts", "responses": ok(json!({"type": "object"}), "statistics, updated every second")}},
             "/scene": {"get": {"summary": "geofence, obstacles, manual speed", "responses": ok(json!({"$ref": "#/components/schemas/Scene"}), "scene")}},
             "/events": {"get": {"summary": "the last events", "responses": ok(json!({"type": "array", "items": {"$ref": "#/components/schemas/Event"}}), "events")}},
             "/replay": {

@@ -43,6 +43,7 @@ use crate::link::sim::{SimChannel, SimLink};
 use crate::link::sim_world::WorldRadio;
 use crate::link::{DataRate, Delivery, Link, RadioAddress};
 use crate::radio_scheduler::{RadioScheduler, SchedulerConfig, Target};
+use crate::real::RealBackend;
 use crate::record::{Recording, ReplayItem, Replayer};
 use crate::swarm::{Action, Observed, SwarmConfig, SwarmManager};
 
@@ -213,6 +214,8 @@ pub struct Hub {
     pub pace: Pace,
     /// The replay state, when the server replays a recording instead of flying.
     pub replay: Arc<Mutex<Option<ReplayStatus>>>,
+    /// Link and mocap statistics, updated every second (`GET /api/v1/stats`).
+    pub stats: Arc<Mutex<serde_json::Value>>,
 }
 
 /// Telemetry frames buffered per WebSocket client before old ones are dropped.
@@ -386,6 +389,14 @@ impl SimBackend {
     }
 }
 
+/// Where the drones are.
+enum Backend {
+    /// The simulated swarm.
+    Sim(SimBackend),
+    /// Real drones over real links.
+    Real(RealBackend),
+}
+
 /// Simulated drones on one simulated radio, in one world.
 struct Cell {
     link: SimLink<WorldRadio>,
@@ -479,45 +490,14 @@ impl Cell {
         let Some(&addr) = self.addresses.get(i) else {
             return;
         };
-        let packets: Vec<Uplink> = match action {
-            Action::Takeoff { height_m } => vec![
-                Uplink::Supervisor(SupervisorCommand::Arm(true)),
-                Uplink::HighLevel(HighLevel::Takeoff(TakeoffLand {
-                    group_mask: 0,
-                    height_m: *height_m,
-                    yaw_rad: 0.0,
-                    use_current_yaw: true,
-                    duration_s: 2.0,
-                })),
-            ],
-            Action::Land => vec![Uplink::HighLevel(HighLevel::Land(TakeoffLand {
-                group_mask: 0,
-                height_m: 0.0,
-                yaw_rad: 0.0,
-                use_current_yaw: true,
-                duration_s: 2.0,
-            }))],
-            Action::EmergencyStop => vec![Uplink::Supervisor(SupervisorCommand::EmergencyStop)],
-            Action::Reset => vec![Uplink::Supervisor(SupervisorCommand::Recover)],
-            Action::StopStreaming => vec![Uplink::Meta(MetaCommand::NotifySetpointsStop {
-                remain_valid_ms: 0,
-            })],
-            Action::Setpoint(p) => {
-                let half = p.yaw_rad * 0.5;
-                let quat = [0.0, 0.0, half.sin(), half.cos()];
-                let fs = FullState::from_si(
-                    p.position_m,
-                    p.velocity_m_s,
-                    p.acceleration_m_s2,
-                    quat,
-                    [0.0; 3],
-                );
-                let packet = Uplink::Setpoint(WireSetpoint::FullState(fs)).encode();
-                // A streamed setpoint replaces the previous one; nothing to queue.
-                let _ = self.scheduler.set_setpoint(addr, packet);
-                return;
+        let packets = encode_action(action);
+        if action.is_streamed() {
+            // A streamed setpoint replaces the previous one; nothing to queue.
+            if let Some(p) = packets.into_iter().next() {
+                let _ = self.scheduler.set_setpoint(addr, p);
             }
-        };
+            return;
+        }
         if matches!(
             action,
             Action::EmergencyStop | Action::StopStreaming | Action::Land
@@ -527,7 +507,7 @@ impl Cell {
         }
         for p in packets {
             // A full queue means the link is gone; the drone's watchdogs take over.
-            let _ = self.scheduler.queue_command(addr, p.encode());
+            let _ = self.scheduler.queue_command(addr, p);
         }
     }
 
@@ -631,6 +611,45 @@ impl Cell {
     }
 }
 
+/// The CRTP packets of an action, in order: take-off is arm then a high-level take-off to the
+/// absolute height; land is the high-level land (the drone descends until it detects the
+/// landing); emergency stop and reset are the supervisor's; a setpoint is a full-state setpoint
+/// (heading as a yaw quaternion).
+pub fn encode_action(action: &Action) -> Vec<RawPacket> {
+    let hl = |height_m: f32| TakeoffLand {
+        group_mask: 0,
+        height_m,
+        yaw_rad: 0.0,
+        use_current_yaw: true,
+        duration_s: 2.0,
+    };
+    let packets: Vec<Uplink> = match action {
+        Action::Takeoff { height_m } => vec![
+            Uplink::Supervisor(SupervisorCommand::Arm(true)),
+            Uplink::HighLevel(HighLevel::Takeoff(hl(*height_m))),
+        ],
+        Action::Land => vec![Uplink::HighLevel(HighLevel::Land(hl(0.0)))],
+        Action::EmergencyStop => vec![Uplink::Supervisor(SupervisorCommand::EmergencyStop)],
+        Action::Reset => vec![Uplink::Supervisor(SupervisorCommand::Recover)],
+        Action::StopStreaming => vec![Uplink::Meta(MetaCommand::NotifySetpointsStop {
+            remain_valid_ms: 0,
+        })],
+        Action::Setpoint(p) => {
+            let half = p.yaw_rad * 0.5;
+            let quat = [0.0, 0.0, half.sin(), half.cos()];
+            let fs = FullState::from_si(
+                p.position_m,
+                p.velocity_m_s,
+                p.acceleration_m_s2,
+                quat,
+                [0.0; 3],
+            );
+            vec![Uplink::Setpoint(WireSetpoint::FullState(fs))]
+        }
+    };
+    packets.iter().map(Uplink::encode).collect()
+}
+
 /// The console's name for a firmware state.
 pub fn flight_status(state: FlightState) -> FlightStatus {
     match state {
@@ -658,7 +677,7 @@ pub trait Observer: Send {
 /// The runtime: build it with [`Runtime::new`], take its [`Hub`], then `run` it in a task.
 pub struct Runtime {
     config: RuntimeConfig,
-    backend: SimBackend,
+    backend: Backend,
     manager: SwarmManager,
     requests: mpsc::Receiver<Request>,
     snapshot: watch::Sender<Arc<Snapshot>>,
@@ -694,6 +713,22 @@ fn wall_us() -> u64 {
 impl Runtime {
     /// Builds the simulated swarm and the manager.
     pub fn new(config: RuntimeConfig) -> Result<Self, RuntimeError> {
+        Self::build(config, None)
+    }
+
+    /// Flies real drones over `real`'s links (`config.drones` is taken from it). Needs
+    /// [`Pace::RealTime`] at scale 1.
+    pub fn with_real(mut config: RuntimeConfig, real: RealBackend) -> Result<Self, RuntimeError> {
+        if config.pace != (Pace::RealTime { scale: 1.0 }) {
+            return Err(RuntimeError::Config(
+                "real drones fly in real time (no lockstep, no time scale)".to_owned(),
+            ));
+        }
+        config.drones = real.drone_count();
+        Self::build(config, Some(real))
+    }
+
+    fn build(config: RuntimeConfig, real: Option<RealBackend>) -> Result<Self, RuntimeError> {
         if config.drones == 0 || config.drones > MAX_SIM_DRONES {
             return Err(RuntimeError::Config(format!(
                 "--drones {}: must be between 1 and {MAX_SIM_DRONES}",
@@ -725,7 +760,10 @@ impl Runtime {
                 "geofence {g:?}: min must be below max"
             )));
         }
-        let backend = SimBackend::new(&config)?;
+        let backend = match real {
+            None => Backend::Sim(SimBackend::new(&config)?),
+            Some(r) => Backend::Real(r),
+        };
         let ids: Vec<u32> = (0..config.drones as u32).collect();
         let manager = SwarmManager::new(config.swarm.clone(), &ids);
         let (req_tx, req_rx) = mpsc::channel(256);
@@ -746,6 +784,7 @@ impl Runtime {
             scene,
             pace: config.pace,
             replay: Arc::new(Mutex::new(None)),
+            stats: Arc::new(Mutex::new(serde_json::Value::Null)),
         };
         let mut rt = Self {
             manager,
@@ -874,7 +913,10 @@ impl Runtime {
         self.observed.clear();
         self.states.clear();
         for i in 0..n {
-            let (o, mut s) = self.backend.observe(i, timeout_us);
+            let (o, mut s) = match &mut self.backend {
+                Backend::Sim(b) => b.observe(i, timeout_us),
+                Backend::Real(b) => b.observe(i, self.t_s),
+            };
             if let Some((activity, setpoint, wp)) = self.manager.view(i) {
                 s.activity = activity;
                 if !matches!(activity, swarmdeck_protocol::console::Activity::Idle) {
@@ -915,6 +957,49 @@ impl Runtime {
         }
     }
 
+    fn publish_stats(&mut self) {
+        let drones: Vec<serde_json::Value> = self
+            .states
+            .iter()
+            .map(|d| serde_json::json!({"id": d.id, "link_quality_pct": d.link_quality_pct, "mocap_ok": d.mocap_ok}))
+            .collect();
+        let stats = match &self.backend {
+            Backend::Sim(b) => serde_json::json!({
+                "t_s": self.t_s,
+                "backend": "sim",
+                "simulated_radios": b.cells.len(),
+                "drones": drones,
+            }),
+            Backend::Real(b) => {
+                let lat = b.latency();
+                let m = b.mocap_stats();
+                let (errors, last_error) = b.link_errors();
+                let ms = |q: Option<u64>| q.map(|us| us as f64 / 1000.0);
+                serde_json::json!({
+                    "t_s": self.t_s,
+                    "backend": "links",
+                    "mocap_to_radio_ms": {
+                        "p50": ms(lat.quantile_us(0.5)),
+                        "p99": ms(lat.quantile_us(0.99)),
+                        "max": ms(lat.quantile_us(1.0)),
+                        "poses_sent": lat.count,
+                    },
+                    "mocap": {
+                        "frames": m.frames, "rate_hz": m.rate_hz, "dropouts": m.dropouts,
+                        "malformed": m.malformed, "unknown_bodies": m.unknown_bodies,
+                        "last_frame_age_s": m.last_frame_age_s, "last_error": m.last_error,
+                    },
+                    "link_errors": errors,
+                    "last_link_error": last_error,
+                    "drones": drones,
+                })
+            }
+        };
+        if let Ok(mut s) = self.hub.stats.lock() {
+            *s = stats;
+        }
+    }
+
     /// Runs one control period.
     pub async fn run_period(&mut self) {
         let dt = self.period_s();
@@ -925,12 +1010,18 @@ impl Runtime {
         }
         let actions = self.manager.update(self.t_s, dt, &self.observed);
         for (i, a) in &actions {
-            self.backend.send(*i, a);
+            match &mut self.backend {
+                Backend::Sim(b) => b.send(*i, a),
+                Backend::Real(b) => b.send(*i, self.t_s, a, encode_action(a), a.is_streamed()),
+            }
         }
         self.t_s += dt;
         let end_us = (self.t_s * 1e6).round() as u64;
         let mut downlink = Vec::new();
-        self.backend.run_until(end_us, &mut downlink).await;
+        match &mut self.backend {
+            Backend::Sim(b) => b.run_until(end_us, &mut downlink).await,
+            Backend::Real(b) => b.sync(&mut downlink),
+        }
         for (i, packet) in downlink {
             self.downlink(i, &packet);
         }
@@ -944,6 +1035,10 @@ impl Runtime {
         }
         self.publish_events();
         self.publish_snapshot();
+        let whole = |t: f64| (t + 1e-9).floor();
+        if whole(self.t_s) != whole(self.t_s - dt) {
+            self.publish_stats();
+        }
     }
 
     fn downlink(&mut self, i: usize, packet: &RawPacket) {
@@ -963,7 +1058,11 @@ impl Runtime {
                 self.manager_event(event);
             }
             Ok(_) => {}
-            Err(_) => self.backend.unknown_downlink(),
+            Err(_) => {
+                if let Backend::Sim(b) = &mut self.backend {
+                    b.unknown_downlink();
+                }
+            }
         }
     }
 
@@ -1037,12 +1136,18 @@ impl Runtime {
                 None
             }
             Request::Truth { reply } => {
-                let truth = self.backend.truth(self.t_s);
+                let truth = match &mut self.backend {
+                    Backend::Sim(b) => b.truth(self.t_s),
+                    Backend::Real(_) => Vec::new(),
+                };
                 let _ = reply.send(truth);
                 None
             }
             Request::Fault { fault, reply } => {
-                let _ = reply.send(self.backend.fault(&fault));
+                let _ = reply.send(match &mut self.backend {
+                    Backend::Sim(b) => b.fault(&fault),
+                    Backend::Real(b) => b.fault(),
+                });
                 None
             }
             Request::Step { seconds, reply } => {
