@@ -180,6 +180,9 @@ struct Inferred {
     since_s: f64,
 }
 
+/// A drone's newest mocap pose: position [m], heading [rad], arrival of its frame.
+type Pose = ([f32; 3], f32, Instant);
+
 /// One radio (dongle, channel, rate) or UDP peer, its drones, and the URI to open it.
 type LinkGroup = (Option<(String, u8, String)>, Vec<RadioAddress>, LinkUri);
 
@@ -192,12 +195,58 @@ pub struct RealBackend {
     /// Per drone: its worker and address.
     drones: Vec<(usize, RadioAddress)>,
     mocap: MocapHandle,
-    last_mocap_seq: Option<u64>,
-    poses: Vec<Option<([f32; 3], f32, Instant)>>,
+    /// The newest pose of each drone, kept by the forwarding task: position [m], heading
+    /// [rad], when its frame arrived.
+    poses: Arc<Mutex<Vec<Option<Pose>>>>,
+    forwarder: tokio::task::JoinHandle<()>,
     inferred: Vec<Inferred>,
     start: Instant,
     /// Link timeout [µs].
     link_timeout_us: u64,
+}
+
+impl Drop for RealBackend {
+    fn drop(&mut self) {
+        self.forwarder.abort();
+    }
+}
+
+/// Forwards every mocap frame, as it arrives, to the link tasks (not once per control period:
+/// that would add up to a period of latency and skip frames).
+async fn forward_mocap(
+    mut frames: tokio::sync::watch::Receiver<Option<Arc<crate::mocap::MappedFrame>>>,
+    links: Vec<mpsc::Sender<ToLink>>,
+    drones: Vec<(usize, RadioAddress)>,
+    poses: Arc<Mutex<Vec<Option<Pose>>>>,
+    start: Instant,
+) {
+    while frames.changed().await.is_ok() {
+        let Some(frame) = frames.borrow_and_update().clone() else {
+            continue;
+        };
+        let captured_us = us_since(start, frame.received_at);
+        for (&id, body) in &frame.drones {
+            let i = id as usize;
+            let Some(&(w, address)) = drones.get(i) else {
+                continue;
+            };
+            if !body.tracked || !body.position_m.iter().all(|v| v.is_finite()) {
+                continue;
+            }
+            let yaw = body.quat_xyzw.map_or(0.0, |[x, y, z, w]| {
+                (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
+            });
+            if let Ok(mut p) = poses.lock() {
+                p[i] = Some((body.position_m, yaw, frame.received_at));
+            }
+            let pose = MocapPose {
+                pos_m: body.position_m,
+                quat_xyzw: body.quat_xyzw,
+                captured_us,
+            };
+            let _ = links[w].try_send(ToLink::Pose(address, pose));
+        }
+    }
 }
 
 impl std::fmt::Debug for RealBackend {
@@ -264,12 +313,20 @@ impl RealBackend {
             workers.push(Worker { tx, shared, task });
         }
         let n = drones.len();
+        let poses = Arc::new(Mutex::new(vec![None; n]));
+        let forwarder = tokio::spawn(forward_mocap(
+            mocap.subscribe(),
+            workers.iter().map(|w| w.tx.clone()).collect(),
+            drones.clone(),
+            poses.clone(),
+            start,
+        ));
         Ok(Self {
             workers,
             drones,
             mocap,
-            last_mocap_seq: None,
-            poses: vec![None; n],
+            poses,
+            forwarder,
             inferred: vec![
                 Inferred {
                     status: FlightStatus::Idle,
@@ -318,33 +375,8 @@ impl RealBackend {
         (n, last)
     }
 
-    /// Takes the newest mocap frame to the links, and the downlink packets that came back.
+    /// The downlink packets that came back since the last call.
     pub fn sync(&mut self, downlink: &mut Vec<(usize, RawPacket)>) {
-        if let Some(frame) = self.mocap.latest()
-            && self.last_mocap_seq != Some(frame.seq)
-        {
-            self.last_mocap_seq = Some(frame.seq);
-            let captured_us = us_since(self.start, frame.received_at);
-            for (&id, body) in &frame.drones {
-                let i = id as usize;
-                let Some(&(w, address)) = self.drones.get(i) else {
-                    continue;
-                };
-                if !body.tracked || !body.position_m.iter().all(|v| v.is_finite()) {
-                    continue;
-                }
-                let yaw = body.quat_xyzw.map_or(0.0, |[x, y, z, w]| {
-                    (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
-                });
-                self.poses[i] = Some((body.position_m, yaw, frame.received_at));
-                let pose = MocapPose {
-                    pos_m: body.position_m,
-                    quat_xyzw: body.quat_xyzw,
-                    captured_us,
-                };
-                let _ = self.workers[w].tx.try_send(ToLink::Pose(address, pose));
-            }
-        }
         for w in &self.workers {
             let mut s = lock(&w.shared);
             for (addr, p) in s.downlink.drain(..) {
@@ -419,7 +451,12 @@ impl RealBackend {
             || metrics
                 .last_ack_us
                 .is_some_and(|t| now_us.saturating_sub(t) <= self.link_timeout_us);
-        let (position_m, yaw, mocap_ok) = match self.poses[i] {
+        let pose = self
+            .poses
+            .lock()
+            .ok()
+            .and_then(|p| p.get(i).copied().flatten());
+        let (position_m, yaw, mocap_ok) = match pose {
             Some((p, yaw, at)) => (p, yaw, at.elapsed().as_secs_f64() <= MOCAP_TIMEOUT_S),
             None => ([0.0; 3], 0.0, false),
         };
