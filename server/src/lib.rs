@@ -11,6 +11,7 @@
 //!   endpoint the stock Python client connects to (`swarmdeck sim --crtp-udp`).
 
 pub mod api;
+pub mod crazyflie;
 pub mod link;
 pub mod mocap;
 mod openapi;
