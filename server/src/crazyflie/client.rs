@@ -15,6 +15,7 @@ use super::toc::{LogToc, TocCache, TocVariable};
 
 /// Errno values the log service answers with (newlib).
 const ENOENT: u8 = 2;
+const E2BIG: u8 = 7;
 const EEXIST: u8 = 17;
 
 /// The type a float variable is asked to be sent as.
@@ -166,7 +167,12 @@ struct Block {
     vars: Vec<BlockVar>,
     types: Vec<LogType>,
     started: bool,
+    /// Data packets in a row that did not match the layout.
+    bad_in_a_row: u8,
 }
+
+/// Mismatching data packets in a row that make a block be built again.
+const BAD_DATA_REBUILD: u8 = 3;
 
 /// One set-up command.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -195,12 +201,13 @@ enum Phase {
     },
     Setup {
         step: usize,
+        /// Streaming once `step` reaches this.
+        until: usize,
         /// The block whose build is being redone: delete it first.
         delete: Option<usize>,
         sent: Option<Sent>,
-        /// Timeouts since the furthest step was last passed.
-        stuck: u32,
-        furthest: usize,
+        /// Blocks rebuilt in this set-up.
+        rebuilds: u32,
     },
     Streaming {
         last_data_us: u64,
@@ -218,8 +225,10 @@ enum Phase {
 /// resets the drone's blocks, packs the wanted variables into as few 26-byte blocks as fit
 /// (the components of a vector together), creates them (CREATE_BLOCK_V2, APPEND_BLOCK_V2
 /// past 9 variables) and starts them (START_BLOCK_V2). Every request is repeated after
-/// [`LogClientConfig::reply_timeout_us`] without its reply. Creating is not idempotent, so a
-/// block whose create or append went unanswered is deleted and built again.
+/// [`LogClientConfig::reply_timeout_us`] without its reply. Creating and appending are not
+/// idempotent: a repeated create answered `EEXIST` (or append answered `E2BIG`) means the
+/// first was done; a block whose data keeps not matching its layout (an append done twice)
+/// is deleted and built again.
 #[derive(Debug)]
 pub struct LogClient {
     config: LogClientConfig,
@@ -232,6 +241,8 @@ pub struct LogClient {
     missing: Vec<String>,
     blocks: Vec<Block>,
     steps: Vec<Step>,
+    /// Blocks to build again (their data did not match).
+    dirty: Vec<usize>,
     values: Vec<Option<LogValue>>,
     partial: Partial,
     latest: Option<Telemetry>,
@@ -269,6 +280,7 @@ impl LogClient {
             missing: Vec::new(),
             blocks: Vec::new(),
             steps: Vec::new(),
+            dirty: Vec::new(),
             values: vec![None; wanted.len()],
             partial: Partial::default(),
             latest: None,
@@ -352,6 +364,7 @@ impl LogClient {
         // A rebooted drone's clock starts again.
         self.last_ts = None;
         self.ts_high = 0;
+        self.dirty.clear();
         for b in &mut self.blocks {
             b.started = false;
         }
@@ -450,44 +463,26 @@ impl LogClient {
                 None
             }
             Phase::Setup {
-                step,
-                delete,
-                sent,
-                stuck,
-                ..
+                step, delete, sent, ..
             } => {
-                if let Some(s) = sent {
-                    if !expired(s) {
-                        return None;
-                    }
-                    *stuck += 1;
-                    if *stuck >= max {
-                        let attempts = *stuck;
+                let attempts = match sent {
+                    Some(s) if !expired(s) => return None,
+                    Some(s) if s.attempts >= max => {
+                        let attempts = s.attempts;
                         return self.fail(LogClientError::NoReply {
                             request: "block command",
                             attempts,
                         });
                     }
-                    self.stats.retries += 1;
-                    // A create or append may have been done with its reply lost: build the
-                    // block again from a delete.
-                    match self.steps.get(*step) {
-                        Some(&Step::Create(b, ..) | &Step::Append(b, ..)) if delete.is_none() => {
-                            *delete = Some(b);
-                            if let Some(first) = self
-                                .steps
-                                .iter()
-                                .position(|s| matches!(s, Step::Create(c, ..) if *c == b))
-                            {
-                                *step = first;
-                            }
-                        }
-                        _ => {}
+                    Some(s) => {
+                        self.stats.retries += 1;
+                        s.attempts + 1
                     }
-                }
+                    None => 1,
+                };
                 *sent = Some(Sent {
                     at_us: now_us,
-                    attempts: 1,
+                    attempts,
                 });
                 let (step, delete) = (*step, *delete);
                 let command = match delete {
@@ -714,47 +709,79 @@ impl LogClient {
             }
             self.steps.push(Step::Start(b));
         }
+        self.dirty.clear();
         self.phase = Phase::Setup {
             step: 0,
+            until: self.steps.len(),
             delete: None,
             sent: None,
-            stuck: 0,
-            furthest: 0,
+            rebuilds: 0,
         };
+    }
+
+    /// The first set-up step of block `b` (its create).
+    fn first_step(&self, b: usize) -> usize {
+        self.steps
+            .iter()
+            .position(|s| matches!(s, Step::Create(c, ..) if *c == b))
+            .unwrap_or(0)
+    }
+
+    /// After a set-up: rebuild the next block whose data did not match, else stream.
+    fn setup_done(&mut self, now_us: u64) {
+        match self.dirty.pop() {
+            Some(b) => {
+                if let Some(block) = self.blocks.get_mut(b) {
+                    block.started = false;
+                }
+                let until = self
+                    .steps
+                    .iter()
+                    .position(|s| *s == Step::Start(b))
+                    .map_or(self.steps.len(), |i| i + 1);
+                self.phase = Phase::Setup {
+                    step: self.first_step(b),
+                    until,
+                    delete: Some(b),
+                    sent: None,
+                    rebuilds: 0,
+                };
+            }
+            None => {
+                self.phase = Phase::Streaming {
+                    last_data_us: now_us,
+                }
+            }
+        }
     }
 
     fn on_control(&mut self, r: LogControlReply, now_us: u64) {
         let Phase::Setup {
             step,
+            until,
             delete,
-            sent,
-            stuck,
-            furthest,
+            sent: Some(sent),
+            rebuilds,
         } = &mut self.phase
         else {
             self.stats.unexpected += 1;
             return;
         };
-        if sent.is_none() {
-            self.stats.unexpected += 1;
-            return;
-        }
         let block_id = |b: usize| self.blocks.get(b).map_or(0, |b| b.id);
+        let refused = LogClientError::Refused {
+            command: r.command,
+            block_id: r.block_id,
+            errno: r.errno,
+        };
         // The delete before a rebuild.
         if let Some(b) = *delete {
-            if r.command == 0x02 && r.block_id == block_id(b) {
-                if r.errno == 0 || r.errno == ENOENT {
-                    *delete = None;
-                    *sent = None;
-                } else {
-                    self.phase = Phase::Failed(LogClientError::Refused {
-                        command: r.command,
-                        block_id: r.block_id,
-                        errno: r.errno,
-                    });
-                }
-            } else {
+            if r.command != 0x02 || r.block_id != block_id(b) {
                 self.stats.unexpected += 1;
+            } else if r.errno == 0 || r.errno == ENOENT {
+                *delete = None;
+                self.clear_sent();
+            } else {
+                self.phase = Phase::Failed(refused);
             }
             return;
         }
@@ -772,67 +799,87 @@ impl LogClient {
             self.stats.unexpected += 1;
             return;
         }
-        match (current, r.errno) {
-            (_, 0) => {
-                if let Step::Start(b) = current
-                    && let Some(block) = self.blocks.get_mut(b)
-                {
-                    block.started = true;
-                }
-                *step += 1;
-                *sent = None;
-                if *step > *furthest {
-                    *furthest = *step;
-                    *stuck = 0;
-                }
-                if *step >= self.steps.len() {
-                    self.phase = Phase::Streaming {
-                        last_data_us: now_us,
-                    };
-                }
-            }
-            // The block is there already (made by a request whose reply was lost, or by
-            // someone else): delete and build it again.
+        let repeated = sent.attempts > 1;
+        let advance = match (current, r.errno) {
+            (_, 0) => true,
+            // A repeat whose first send was done (its reply lost): the block is as asked.
+            (Step::Create(..), EEXIST) | (Step::Append(..), E2BIG) if repeated => true,
+            // Someone else's block, or ours is gone: build it again.
             (Step::Create(b, ..), EEXIST) | (Step::Start(b), ENOENT) => {
+                *rebuilds += 1;
+                if *rebuilds > self.config.max_attempts {
+                    self.phase = Phase::Failed(refused);
+                    return;
+                }
                 self.stats.retries += 1;
                 *delete = Some(b);
-                *sent = None;
-                if let Some(first) = self
-                    .steps
-                    .iter()
-                    .position(|s| matches!(s, Step::Create(c, ..) if *c == b))
-                {
+                let first = self.first_step(b);
+                if let Phase::Setup { step, .. } = &mut self.phase {
                     *step = first;
                 }
-                *stuck += 1;
-                if *stuck >= self.config.max_attempts {
-                    self.phase = Phase::Failed(LogClientError::Refused {
-                        command: r.command,
-                        block_id: r.block_id,
-                        errno: r.errno,
-                    });
-                }
+                self.clear_sent();
+                return;
             }
-            (_, errno) => {
-                self.phase = Phase::Failed(LogClientError::Refused {
-                    command: r.command,
-                    block_id: r.block_id,
-                    errno,
-                });
+            _ => {
+                self.phase = Phase::Failed(refused);
+                return;
+            }
+        };
+        if advance {
+            if let Step::Start(b) = current
+                && let Some(block) = self.blocks.get_mut(b)
+            {
+                block.started = true;
+                block.bad_in_a_row = 0;
+            }
+            *step += 1;
+            let done = *step >= *until;
+            self.clear_sent();
+            if done {
+                self.setup_done(now_us);
             }
         }
     }
 
+    fn clear_sent(&mut self) {
+        if let Phase::Setup { sent, .. } = &mut self.phase {
+            *sent = None;
+        }
+    }
+
     fn on_data(&mut self, d: &LogData, now_us: u64) {
-        let Some(block) = self.blocks.iter().find(|b| b.id == d.block_id && b.started) else {
+        let Some(b) = self
+            .blocks
+            .iter()
+            .position(|b| b.id == d.block_id && b.started)
+        else {
             self.stats.unexpected += 1;
             return;
         };
         let mut out = [LogValue::U8(0); LOG_MAX_VALUE_BYTES];
+        let Some(block) = self.blocks.get_mut(b) else {
+            return;
+        };
         if LogValue::decode_block(&block.types, &d.values, &mut out).is_err() {
             self.stats.malformed += 1;
+            // Several in a row: the drone's block is not what we asked (a repeated append
+            // that was done twice): build it again.
+            block.bad_in_a_row = block.bad_in_a_row.saturating_add(1);
+            if block.bad_in_a_row >= BAD_DATA_REBUILD {
+                block.started = false;
+                if !self.dirty.contains(&b) {
+                    self.dirty.push(b);
+                }
+                if matches!(self.phase, Phase::Streaming { .. }) {
+                    self.setup_done(now_us);
+                }
+            }
             return;
         }
+        block.bad_in_a_row = 0;
+        let Some(block) = self.blocks.get(b) else {
+            return;
+        };
         for (var, value) in block.vars.iter().zip(out.iter()) {
             if let Some(slot) = self.values.get_mut(var.wanted) {
                 *slot = Some(*value);
@@ -906,6 +953,7 @@ fn pack(vars: &[BlockVar]) -> Vec<Block> {
                     vars: Vec::new(),
                     types: Vec::new(),
                     started: false,
+                    bad_in_a_row: 0,
                 });
                 blocks.len() - 1
             }

@@ -18,8 +18,10 @@
 //! 4. Log data `[block, timestamp u24, values…]` is decoded with the block's layout.
 //!
 //! Every request is repeated after a timeout without its reply (packets get lost). Creating
-//! and appending are not idempotent: after a lost reply the block is deleted (`ENOENT` is
-//! fine) and built again. Replies are matched by command and block id, so late duplicates are
+//! and appending are not idempotent: a repeated create answered `EEXIST` (a repeated append
+//! answered `E2BIG`) means the first one was done; a block whose data keeps not matching its
+//! layout (an append done twice) is deleted (`ENOENT` is fine) and built again. A drone whose
+//! data stops (rebooted) gets its blocks set up again. Replies are matched by command and block id, so late duplicates are
 //! counted and dropped. Packets of other ports are ignored; malformed log packets are counted
 //! and never panic.
 
