@@ -480,3 +480,53 @@ fn many_variables_use_append_and_several_blocks() {
         Some(truth.t.pose_age_ticks)
     );
 }
+
+#[test]
+fn an_append_done_twice_is_detected_by_its_data_and_the_block_rebuilt() {
+    // Ten small variables: one block, created with 9 and an append of 1.
+    let wanted = [
+        "pm.vbatMV",
+        "supervisor.info",
+        "motor.m1",
+        "motor.m2",
+        "motor.m3",
+        "motor.m4",
+        "swarmdeck.poseAge",
+        "pm.state",
+        "swarmdeck.state",
+        "pm.vbat",
+    ];
+    let mut config = LogClientConfig::new(10);
+    config.float_fetch = FloatFetch::Native;
+    let mut rig = Rig::new(LogClient::with_config(&wanted, config));
+    let mut dropped_append_reply = false;
+    for _ in 0..3_000 {
+        if let Some(p) = rig.client.poll_uplink(rig.now_us) {
+            let _ = rig.drone.receive(&wire(&p));
+        }
+        rig.drone.tick_with_pose(at_rest(), rig.power, Some(pose()));
+        while let Some(p) = rig.drone.pop_downlink() {
+            // The first append's reply is lost: the client repeats it and the drone appends
+            // the variable a second time.
+            if !dropped_append_reply && p.header_byte() & 0xF3 == 0x51 && p.payload()[0] == 0x07 {
+                dropped_append_reply = true;
+                continue;
+            }
+            rig.client.on_downlink(&p, rig.now_us);
+        }
+        rig.now_us += TICK_US;
+    }
+    assert!(dropped_append_reply);
+    let s = rig.client.stats();
+    assert!(
+        s.malformed >= 3,
+        "the doubled block's data did not match: {s:?}"
+    );
+    assert_eq!(rig.client.state(), LogClientState::Streaming);
+    let got = rig.client.latest().unwrap();
+    assert!((got.battery_v.unwrap() - rig.power.battery_v).abs() < 0.05);
+    assert_eq!(
+        rig.client.value("pm.vbatMV").map(|v| v.to_f64() as u16),
+        Some((rig.drone.firmware().telemetry().battery_v * 1000.0) as u16)
+    );
+}
