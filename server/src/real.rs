@@ -6,11 +6,12 @@
 //!   same dongle, channel and rate share one radio and one scheduler) or `udp://IP:PORT` (one
 //!   drone per socket, as cflib's UDP driver).
 //! - The mocap body named `cfI` (any name ending in `I`) is drone `I`.
-//! - What the server knows of a drone comes from the mocap (position, heading, seen or not)
-//!   and the radio (link quality, acknowledgements). Its flight state is inferred from the
-//!   commands sent and the mocap (take-off done at the commanded height, landed when resting
-//!   on the floor); battery and force estimate need the CRTP log client, which is not wired
-//!   in yet, and show as 0.
+//! - What the server knows of a drone comes from the mocap (position, heading, seen or not),
+//!   the radio (link quality, acknowledgements) and the drone's log blocks, read by one
+//!   [`LogClient`] per drone (flight state, velocity, attitude, setpoint, force estimate,
+//!   thrust, battery voltage and current; what a drone's TOC lacks stays 0). Until its log
+//!   client streams, the flight state is inferred from the commands sent and the mocap
+//!   (take-off done at the commanded height, landed when resting on the floor).
 //! - Latency: for every pose broadcast, the time from the mocap frame's arrival at the server
 //!   to the moment the link takes the packet carrying it ([`LatencyStats`]).
 
@@ -22,10 +23,14 @@ use swarmdeck_protocol::RawPacket;
 use swarmdeck_protocol::console::{ApiError, DroneState, ErrorCode, FlightStatus};
 use tokio::sync::mpsc;
 
+use crate::crazyflie::{LogClient, ReportedFlightState, TELEMETRY_VARIABLES, Telemetry};
 use crate::link::{AnyLink, Delivery, Link, LinkError, LinkUri, RadioAddress};
 use crate::mocap::MocapHandle;
 use crate::radio_scheduler::{DroneMetrics, MocapPose, RadioScheduler, SchedulerConfig, Target};
 use crate::swarm::{Action, Observed};
+
+/// Period of the drones' log blocks [ms].
+const TELEMETRY_PERIOD_MS: u16 = 100;
 
 /// Latency samples kept for the percentiles.
 const LATENCY_WINDOW: usize = 4096;
@@ -72,6 +77,8 @@ enum ToLink {
 #[derive(Debug, Default)]
 struct Shared {
     metrics: HashMap<RadioAddress, DroneMetrics>,
+    /// The newest telemetry the drone's log client decoded.
+    telemetry: HashMap<RadioAddress, Telemetry>,
     downlink: Vec<(RadioAddress, RawPacket)>,
     latency: LatencyStats,
     errors: u64,
@@ -107,7 +114,20 @@ async fn drive(
     start: Instant,
 ) {
     let addresses: Vec<RadioAddress> = scheduler.drones().collect();
+    // One log client per drone: its requests ride as queued commands, its replies and log
+    // data come back in acks (radio) or datagrams (UDP).
+    let mut clients: Vec<LogClient> = addresses
+        .iter()
+        .map(|_| LogClient::new(TELEMETRY_VARIABLES, TELEMETRY_PERIOD_MS))
+        .collect();
+    let mut came_back = Vec::new();
     loop {
+        let now = us_since(start, Instant::now());
+        for (k, c) in clients.iter_mut().enumerate() {
+            if let Some(p) = c.poll_uplink(now) {
+                let _ = scheduler.queue_command(addresses[k], p);
+            }
+        }
         loop {
             match rx.try_recv() {
                 Ok(m) => apply(&mut scheduler, m),
@@ -148,11 +168,21 @@ async fn drive(
                 Delivery::Lost { retries: 0 }
             }
         };
+        came_back.clear();
         if let Some(d) = scheduler.complete(tx.ticket, delivery, done) {
-            s.downlink.push(d);
+            came_back.push(d);
         }
         while let Ok(Some(d)) = link.try_recv() {
-            s.downlink.push(d);
+            came_back.push(d);
+        }
+        for (addr, packet) in came_back.drain(..) {
+            if let Some(k) = addresses.iter().position(|&a| a == addr) {
+                clients[k].on_downlink(&packet, done);
+                if let Some(t) = clients[k].latest() {
+                    s.telemetry.insert(addr, *t);
+                }
+            }
+            s.downlink.push((addr, packet));
         }
         for &a in &addresses {
             if let Some(m) = scheduler.metrics(a) {
@@ -441,11 +471,13 @@ impl RealBackend {
     /// What the server knows of drone `i` at flight time `t_s`.
     pub fn observe(&mut self, i: usize, t_s: f64) -> (Observed, DroneState) {
         let (w, address) = self.drones[i];
-        let metrics = lock(&self.workers[w].shared)
-            .metrics
-            .get(&address)
-            .cloned()
-            .unwrap_or_default();
+        let (metrics, telemetry) = {
+            let s = lock(&self.workers[w].shared);
+            (
+                s.metrics.get(&address).cloned().unwrap_or_default(),
+                s.telemetry.get(&address).cloned(),
+            )
+        };
         let now_us = us_since(self.start, Instant::now());
         let link_ok = metrics.unicast_sent == 0
             || metrics
@@ -470,7 +502,12 @@ impl RealBackend {
             }
             _ => {}
         }
-        let status = inf.status;
+        // The drone's own state when its log client streams; else what the server inferred.
+        let t = telemetry.unwrap_or_default();
+        let status = match t.flight_state {
+            Some(ReportedFlightState::Known(s)) => crate::runtime::flight_status(s),
+            _ => inf.status,
+        };
         let half = yaw * 0.5;
         let state = DroneState {
             id: i as u32,
@@ -481,7 +518,15 @@ impl RealBackend {
                 FlightStatus::Unreachable
             },
             position_m,
-            attitude_wxyz: [half.cos(), 0.0, 0.0, half.sin()],
+            velocity_m_s: t.velocity_m_s.unwrap_or_default(),
+            attitude_wxyz: t
+                .attitude_wxyz
+                .unwrap_or([half.cos(), 0.0, 0.0, half.sin()]),
+            setpoint_m: t.setpoint_m.unwrap_or_default(),
+            force_n: t.force_estimate_n.unwrap_or_default(),
+            thrust_n: t.thrust_n.unwrap_or_default(),
+            battery_v: t.battery_v.unwrap_or_default(),
+            current_a: t.current_a.unwrap_or_default(),
             link_quality_pct: metrics.link_quality_pct.map(|q| q as f32),
             mocap_ok,
             ..DroneState::default()
@@ -490,7 +535,7 @@ impl RealBackend {
             position_m,
             yaw_rad: yaw,
             status,
-            battery_v: 0.0,
+            battery_v: t.battery_v.unwrap_or_default(),
             mocap_ok,
             link_ok,
         };

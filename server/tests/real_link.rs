@@ -1,7 +1,8 @@
 //! The mission server flying "real" drones: CRTP over UDP to two sockets that stand in for the
 //! drones (the one boundary this machine cannot reach), poses from a motion-capture replay file.
 //! Checks that mocap poses reach each drone as packed-position broadcasts, that a take-off goes
-//! out as arm + high-level take-off, what the API reports, and the mocap-to-radio latency.
+//! out as arm + high-level take-off, that each drone's log client starts its TOC download,
+//! what the API reports, and the mocap-to-radio latency.
 
 use std::io::Write as _;
 use std::net::SocketAddr;
@@ -99,6 +100,12 @@ async fn real_links_carry_mocap_poses_and_commands() {
     assert!(
         positions.iter().all(|&p| p == [-500, 750, 20]),
         "{positions:?}"
+    );
+
+    // Its log client asks for the log TOC (the stand-in drone never answers, so it retries).
+    assert!(
+        got.iter().any(|p| matches!(p, Uplink::LogToc(_))),
+        "no log TOC request: {got:?}"
     );
 
     // The API shows the mocap positions.
