@@ -171,8 +171,10 @@ fn test_steps() -> Vec<Step> {
             ]),
         },
         Step {
+            // In the test profile (shared with the tests step): that they build and link is the
+            // point; the optimised bench build is what `cargo bench` does when measuring.
             name: "benches compile",
-            action: Action::Cargo(&["bench", "--workspace", "--no-run"]),
+            action: Action::Cargo(&["test", "--workspace", "--benches", "--no-run"]),
         },
         Step {
             name: "clippy (web, wasm32)",
