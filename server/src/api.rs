@@ -23,7 +23,6 @@
 //! `?token=TOKEN`; WebSocket upgrades from a page of another origin are refused; bodies and
 //! WebSocket messages are limited to [`MAX_MESSAGE_BYTES`].
 
-use std::path::PathBuf;
 use std::sync::Arc;
 
 use axum::body::Bytes;
@@ -42,13 +41,14 @@ use swarmdeck_protocol::console::{
 use tokio::sync::broadcast::error::RecvError;
 
 use crate::runtime::{Hub, Pace, SimFault};
+use crate::web_assets::WebSource;
 
 /// What the routes share.
 #[derive(Clone)]
 pub struct AppState {
     hub: Hub,
     token: Option<Arc<str>>,
-    web_dir: Option<PathBuf>,
+    web: Option<WebSource>,
     /// Origins allowed to open the WebSocket besides the server's own.
     allowed_origins: Arc<[String]>,
 }
@@ -57,7 +57,7 @@ impl std::fmt::Debug for AppState {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("AppState")
             .field("token", &self.token.as_ref().map(|_| "set"))
-            .field("web_dir", &self.web_dir)
+            .field("web", &self.web.as_ref().map(WebSource::describe))
             .finish()
     }
 }
@@ -67,8 +67,8 @@ impl std::fmt::Debug for AppState {
 pub struct ApiConfig {
     /// Access token; `None` = open (loopback only).
     pub token: Option<String>,
-    /// The web console's files (`index.html`, `pkg/…`).
-    pub web_dir: Option<PathBuf>,
+    /// The web console's files (`index.html`, `pkg/…`): a folder or the copy embedded in the binary.
+    pub web: Option<WebSource>,
     /// Extra origins allowed to open the WebSocket (e.g. `http://localhost:5173`).
     pub allowed_origins: Vec<String>,
 }
@@ -160,7 +160,7 @@ pub fn router(hub: Hub, config: ApiConfig) -> Router {
     let state = AppState {
         hub,
         token: config.token.map(Arc::from),
-        web_dir: config.web_dir,
+        web: config.web,
         allowed_origins: config.allowed_origins.into(),
     };
     let api = Router::new()
@@ -555,7 +555,7 @@ async fn static_file(State(state): State<AppState>, req: Request) -> Response {
     let path = req.uri().path().trim_start_matches('/');
     let path = if path.is_empty() { "index.html" } else { path };
     let safe = !path.contains("..") && !path.starts_with('/') && !path.contains('\\');
-    let Some(dir) = state.web_dir.as_ref().filter(|_| safe) else {
+    let Some(site) = state.web.as_ref().filter(|_| safe) else {
         return if path == "index.html" {
             (
                 [(header::CONTENT_TYPE, "text/html; charset=utf-8")],
@@ -566,8 +566,8 @@ async fn static_file(State(state): State<AppState>, req: Request) -> Response {
             (StatusCode::NOT_FOUND, "not found").into_response()
         };
     };
-    match tokio::fs::read(dir.join(path)).await {
-        Ok(bytes) => (
+    match site.read(path).await {
+        Some(bytes) => (
             [
                 (header::CONTENT_TYPE, content_type(path)),
                 (header::CACHE_CONTROL, "no-cache"),
@@ -575,12 +575,12 @@ async fn static_file(State(state): State<AppState>, req: Request) -> Response {
             bytes,
         )
             .into_response(),
-        Err(_) if path == "index.html" => (
+        None if path == "index.html" => (
             [(header::CONTENT_TYPE, "text/html; charset=utf-8")],
             NOT_BUILT,
         )
             .into_response(),
-        Err(_) => (StatusCode::NOT_FOUND, "not found").into_response(),
+        None => (StatusCode::NOT_FOUND, "not found").into_response(),
     }
 }
 

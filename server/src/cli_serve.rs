@@ -29,6 +29,7 @@ use swarmdeck_server::runtime::{Observer, Runtime};
 use swarmdeck_server::runtime::{Pace, RuntimeConfig};
 use swarmdeck_server::serve::Server;
 use swarmdeck_server::swarm::SwarmConfig;
+use swarmdeck_server::web_assets::WebSource;
 
 /// Default address of the console.
 pub const DEFAULT_LISTEN: &str = "127.0.0.1:8080";
@@ -73,8 +74,9 @@ pub struct ServeArgs {
     /// Flight seconds per wall second in realtime pace [default: 1].
     #[arg(long, value_name = "SCALE")]
     time_scale: Option<f64>,
-    /// The web console's files [default: the `web` folder beside the binary's folder, i.e.
-    /// `target/web` after `cargo xtask build-web`].
+    /// Serve the web console from this folder [default: the copy embedded in the binary, else
+    /// the `web` folder beside the binary or its parent, i.e. `target/web` after
+    /// `cargo xtask build-web`].
     #[arg(long, value_name = "DIR")]
     web_dir: Option<PathBuf>,
     /// Another origin allowed to open the WebSocket (repeatable).
@@ -132,12 +134,15 @@ fn generate_token() -> Result<String> {
     Ok(bytes.iter().map(|b| format!("{b:02x}")).collect())
 }
 
-fn default_web_dir() -> Option<PathBuf> {
-    let exe = std::env::current_exe().ok()?;
-    let dir = exe.parent()?;
-    [dir.join("web"), dir.parent()?.join("web")]
-        .into_iter()
-        .find(|d| d.join("index.html").is_file())
+/// The page when no folder is given: the copy embedded in the binary, else a built site beside it.
+fn default_web() -> Option<WebSource> {
+    WebSource::embedded().or_else(|| {
+        let exe = std::env::current_exe().ok()?;
+        let dir = exe.parent()?;
+        [dir.join("web"), dir.parent()?.join("web")]
+            .iter()
+            .find_map(|d| WebSource::dir(d))
+    })
 }
 
 /// Runs the mission server until Ctrl-C or SIGTERM.
@@ -255,11 +260,12 @@ pub fn run(args: ServeArgs) -> Result<()> {
             None if !listen.ip().is_loopback() => Some(generate_token()?),
             None => None,
         };
-        let web_dir = args
-            .web_dir
-            .clone()
-            .or(file.web_dir.clone())
-            .or_else(default_web_dir);
+        let web = match args.web_dir.clone().or(file.web_dir.clone()) {
+            Some(dir) => Some(WebSource::dir(&dir).with_context(|| {
+                format!("--web-dir {}: no index.html there (run `cargo xtask build-web`)", dir.display())
+            })?),
+            None => default_web(),
+        };
         let mut allowed_origins = file.allow_origins.clone();
         allowed_origins.extend(args.allow_origins.iter().cloned());
         let rt_config = RuntimeConfig {
@@ -272,7 +278,7 @@ pub fn run(args: ServeArgs) -> Result<()> {
         };
         let api = ApiConfig {
             token: token.clone(),
-            web_dir: web_dir.clone(),
+            web: web.clone(),
             allowed_origins,
         };
         let server = match (&args.replay, real_backend) {
@@ -318,11 +324,12 @@ pub fn run(args: ServeArgs) -> Result<()> {
             }
         )?;
         }
-        if web_dir.is_none() {
-            writeln!(
+        match &web {
+            Some(site) => writeln!(out, "swarmdeck: web console {}", site.describe())?,
+            None => writeln!(
                 out,
                 "swarmdeck: the web console is not built (run `cargo xtask run`)"
-            )?;
+            )?,
         }
         if let Some((path, _)) = &recorder {
             writeln!(out, "swarmdeck: recording to {}", path.display())?;

@@ -22,3 +22,4 @@ pub mod runtime;
 pub mod serve;
 pub mod sim_serve;
 pub mod swarm;
+pub mod web_assets;

@@ -5,7 +5,7 @@ import assert from 'node:assert/strict';
 import { copyFileSync } from 'node:fs';
 import { join } from 'node:path';
 import {
-  ARTEFACTS, ROOT, api, consoleState, freePort, launch, pixelStats, project, startServer, waitFor,
+  ARTEFACTS, EMBEDDED_WEB, ROOT, api, consoleState, freePort, launch, pixelStats, project, startServer, waitFor,
 } from './lib.mjs';
 
 const DRONES = 4;
@@ -79,6 +79,10 @@ describe('console against the real server', () => {
   });
 
   test('the page renders the scene with WebGL2', async () => {
+    if (EMBEDDED_WEB) {
+      // A copy of the binary outside the source tree, without --web-dir: the page is its own.
+      assert.match(server.banner(), /web console embedded in the binary/);
+    }
     assert.equal(await page.getAttribute('#view', 'data-backend'), 'WebGL2');
     const { png } = await shot('01-rendered');
     // The middle of the canvas, below the top bar and between the panels: grid, fence, drones.

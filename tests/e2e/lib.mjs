@@ -50,14 +50,25 @@ export async function waitFor(what, fn, { timeoutMs = 15000, intervalMs = 100 } 
   }
 }
 
-/** Starts `target/debug/swarmdeck` on `port` with `drones` simulated drones; resolves when healthy. */
+/**
+ * The server binary. `cargo xtask test` sets `SWARMDECK_BIN` to a copy of the binary outside the
+ * source tree, built with the console embedded; that copy serves the page with no `--web-dir`.
+ */
+export const SERVER_BIN = process.env.SWARMDECK_BIN ?? join(TARGET, 'debug', 'swarmdeck');
+export const EMBEDDED_WEB = process.env.SWARMDECK_BIN !== undefined;
+
+/**
+ * Starts the server on `port` with `drones` simulated drones; resolves when healthy. `banner()`
+ * returns what it printed on stdout so far.
+ */
 export async function startServer(port, { drones = 4, log = 'server.log' } = {}) {
-  const bin = join(TARGET, 'debug', 'swarmdeck');
-  statSync(bin); // fails clearly when the server was not built
+  statSync(SERVER_BIN); // fails clearly when the server was not built
   const out = createWriteStream(join(ARTEFACTS, log), { flags: 'a' });
-  const child = spawn(bin, ['--listen', `127.0.0.1:${port}`, '--drones', String(drones), '--web-dir', WEB_DIR], {
-    stdio: ['ignore', 'pipe', 'pipe'],
-  });
+  const args = ['--listen', `127.0.0.1:${port}`, '--drones', String(drones)];
+  if (!EMBEDDED_WEB) args.push('--web-dir', WEB_DIR);
+  const child = spawn(SERVER_BIN, args, { stdio: ['ignore', 'pipe', 'pipe'] });
+  let stdout = '';
+  child.stdout.on('data', (chunk) => { stdout += chunk; });
   child.stdout.pipe(out);
   child.stderr.pipe(out);
   let exited = null;
@@ -71,6 +82,7 @@ export async function startServer(port, { drones = 4, log = 'server.log' } = {})
   return {
     base,
     child,
+    banner: () => stdout,
     async stop() {
       if (exited) return;
       const gone = new Promise((r) => child.once('exit', r));

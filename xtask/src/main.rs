@@ -14,6 +14,7 @@ use std::env;
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode, Stdio};
+use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
@@ -149,6 +150,24 @@ fn test_steps() -> Vec<Step> {
             ]),
         },
         Step {
+            name: "clippy (web, wasm32)",
+            action: Action::Cargo(&[
+                "clippy",
+                "-p",
+                "swarmdeck-web",
+                "--target",
+                WASM_TARGET,
+                "--",
+                "-D",
+                "warnings",
+            ]),
+        },
+        Step {
+            // Before the tests: from here on the server is built with the console embedded.
+            name: "build-web",
+            action: Action::Func(|| build_web().map(|_| ())),
+        },
+        Step {
             name: "python venv with cflib and mcap",
             action: Action::Func(ensure_cflib_venv),
         },
@@ -175,23 +194,6 @@ fn test_steps() -> Vec<Step> {
             // point; the optimised bench build is what `cargo bench` does when measuring.
             name: "benches compile",
             action: Action::Cargo(&["test", "--workspace", "--benches", "--no-run"]),
-        },
-        Step {
-            name: "clippy (web, wasm32)",
-            action: Action::Cargo(&[
-                "clippy",
-                "-p",
-                "swarmdeck-web",
-                "--target",
-                WASM_TARGET,
-                "--",
-                "-D",
-                "warnings",
-            ]),
-        },
-        Step {
-            name: "build-web",
-            action: Action::Func(|| build_web().map(|_| ())),
         },
         Step {
             name: "browser tests (tests/e2e, headless Chromium)",
@@ -476,6 +478,7 @@ fn build_web() -> Result<PathBuf> {
         }
     }
     let wasm_bytes = std::fs::metadata(site.join("pkg/swarmdeck_web_bg.wasm"))?.len();
+    let _ = WEB_DIST.set(site.clone());
     eprintln!(
         "==> site in {} (WASM {:.2} MB)",
         site.display(),
@@ -524,15 +527,28 @@ fn ensure_e2e_node_modules() -> Result<PathBuf> {
 fn browser_tests() -> Result<()> {
     ensure_chromium()?;
     let dir = ensure_e2e_node_modules()?;
-    // The server the tests start (it serves target/web/, built by the step before).
+    if WEB_DIST.get().is_none() {
+        build_web()?;
+    }
+    // The server the tests start, with the console embedded, copied out of the source tree: the
+    // page it serves is its own, as a released binary's would be.
     run_status(cargo().args(["build", "-p", "swarmdeck-server", "--bin", "swarmdeck"]))?;
-    run_status(
+    let name = format!("swarmdeck{}", env::consts::EXE_SUFFIX);
+    let away = env::temp_dir().join(format!("swarmdeck-e2e-{}", std::process::id()));
+    std::fs::create_dir_all(&away).with_context(|| format!("creating {}", away.display()))?;
+    let bin = away.join(&name);
+    std::fs::copy(target_dir().join("debug").join(&name), &bin)
+        .with_context(|| format!("copying swarmdeck to {}", bin.display()))?;
+    let result = run_status(
         Command::new("node")
             .args(["--test", "--test-concurrency=1", "console.test.mjs"])
+            .env("SWARMDECK_BIN", &bin)
             .env("SWARMDECK_ROOT", workspace_root())
             .env("SWARMDECK_TARGET_DIR", target_dir())
             .current_dir(&dir),
-    )
+    );
+    let _ = std::fs::remove_dir_all(&away);
+    result
 }
 
 fn bench_web() -> Result<()> {
@@ -615,10 +631,17 @@ fn bench_peers(args: &[OsString]) -> Result<()> {
 // helpers
 // ---------------------------------------------------------------------------------------------
 
-/// `cargo`, as the one that started us (`CARGO`), run in the workspace root.
+/// The site `build_web` assembled in this run, if it ran.
+static WEB_DIST: OnceLock<PathBuf> = OnceLock::new();
+
+/// `cargo`, as the one that started us (`CARGO`), run in the workspace root. Once the web console
+/// is built, `SWARMDECK_WEB_DIST` points at it so `swarmdeck` embeds it (see `server/build.rs`).
 fn cargo() -> Command {
     let mut cmd = Command::new(env::var_os("CARGO").unwrap_or_else(|| "cargo".into()));
     cmd.current_dir(workspace_root());
+    if let Some(site) = WEB_DIST.get() {
+        cmd.env("SWARMDECK_WEB_DIST", site);
+    }
     cmd
 }
 
