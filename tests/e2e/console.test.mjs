@@ -21,12 +21,14 @@ const shot = async (name) => {
   return { png, path };
 };
 
-// page.mouse.click takes no modifiers: hold Alt on the keyboard around the click.
-const altClick = async (p) => {
-  await page.keyboard.down('Alt');
+// page.mouse.click takes no modifiers: hold the key on the keyboard around the click.
+const modClick = async (key, p) => {
+  await page.keyboard.down(key);
   await page.mouse.click(p.x, p.y);
-  await page.keyboard.up('Alt');
+  await page.keyboard.up(key);
 };
+const altClick = (p) => modClick('Alt', p);
+const shiftClick = (p) => modClick('Shift', p);
 
 // The part of the canvas no panel covers (1280×800 viewport).
 const inView = (p) => p.x > 420 && p.x < 990 && p.y > 60 && p.y < 560;
@@ -149,6 +151,29 @@ describe('console against the real server', () => {
     const st = await consoleState(page);
     assert.equal(st.waypoints.length, 1);
     assert.ok(horizontal(st.waypoints[0], wp) < 0.05);
+    // Shift-click on open floor appends the next one (a drone under the cursor would be selected
+    // instead, so pick a spot no drone is drawn near).
+    const list = await drones();
+    let second = null;
+    for (const [dx, dy] of [[0.8, -0.3], [0.8, 0.3], [0.4, -0.6], [-0.2, -0.6]]) {
+      const t = [wp[0] + dx, wp[1] + dy, 0];
+      const pt = await project(page, t);
+      let clear = inView(pt);
+      for (const o of list) {
+        const po = await project(page, o.position_m);
+        if (Math.hypot(po.x - pt.x, po.y - pt.y) < 40) clear = false;
+      }
+      if (clear) { second = t; break; }
+    }
+    assert.ok(second, 'found a clear floor spot for the second waypoint');
+    const before = (await consoleState(page)).selected;
+    await shiftClick(await project(page, second));
+    await waitFor('two waypoints in the list', async () => (await page.locator('#wp-list li').count()) === 2);
+    const st2 = await consoleState(page);
+    assert.ok(horizontal(st2.waypoints[1], second) < 0.05, `second waypoint ${JSON.stringify(st2.waypoints[1])}`);
+    assert.deepEqual(st2.selected, before, 'the selection is unchanged');
+    await page.getByRole('button', { name: 'Clear waypoints' }).click();
+    await waitFor('the list emptied', async () => (await page.locator('#wp-list li').count()) === 0);
   });
 
   test('a floor click sends the selected drone near where it was clicked', async () => {

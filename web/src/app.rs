@@ -415,7 +415,8 @@ impl App {
             return;
         };
         let geofence = self.state.scene.as_ref().map(|s| s.geofence);
-        if alt {
+        // Shift-click on the floor (no drone under it) or alt-click anywhere: a waypoint.
+        if alt || shift {
             let z = self.height_m().unwrap_or(1.0);
             match self
                 .waypoints
@@ -1370,7 +1371,7 @@ impl App {
                         }
                     }
                     Ok(None) => self.show_message(
-                        "no waypoints: alt-click (or ctrl-click) the floor to add some",
+                        "no waypoints: shift-click (or alt-click) the floor to add some",
                         Severity::Warning,
                     ),
                     Err(e) => self.show_message(&format!("mission refused: {e}"), Severity::Error),
