@@ -14,6 +14,8 @@ import { join } from 'node:path';
 import { ARTEFACTS, WEB_DIR, freePort, launch, serveStatic, waitFor } from './lib.mjs';
 
 const counts = (process.env.BENCH_COUNTS ?? '10,100,1000').split(',').map(Number);
+// Extra query parameters, e.g. BENCH_QUERY='trails=0&forces=0' to see what the lines cost.
+const extra = process.env.BENCH_QUERY ? `&${process.env.BENCH_QUERY}` : '';
 const port = await freePort();
 const srv = await serveStatic(WEB_DIR, port);
 const browser = await launch(['--disable-frame-rate-limit', '--disable-gpu-vsync']);
@@ -21,7 +23,7 @@ const results = [];
 try {
   for (const n of counts) {
     const page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
-    await page.goto(`http://127.0.0.1:${port}/?backend=gl&bench=${n}`);
+    await page.goto(`http://127.0.0.1:${port}/?backend=gl&bench=${n}${extra}`);
     const handle = await page.waitForSelector('#view[data-bench]', { timeout: 120000 });
     const r = JSON.parse(await handle.getAttribute('data-bench'));
     await page.screenshot({ path: join(ARTEFACTS, `bench-${n}.png`) });

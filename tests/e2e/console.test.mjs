@@ -110,6 +110,11 @@ describe('console against the real server', () => {
       const name = await page.textContent(`#drone-${d.id} button`);
       assert.equal(name.trim(), d.name);
     }
+    // Every row on screen is filled in (rows are refreshed while they are visible).
+    await waitFor('every row to show its state and battery', async () => {
+      const cells = await page.$$eval('#drone-rows tr[data-id]', (rows) => rows.map((r) => [r.querySelector('.st').textContent, r.querySelector('.bat').textContent]));
+      return cells.length === DRONES && cells.every(([st, bat]) => st.length > 0 && Number(bat) > 3);
+    });
   });
 
   test('take off all makes every drone rise, in the API and in the view', async () => {

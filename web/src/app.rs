@@ -32,6 +32,13 @@ const FORCE_FULL_SCALE_N: f32 = 0.1;
 const CLICK_SLOP_PX: f32 = 5.0;
 /// Above this many drones, trails are drawn shorter and drones with a simpler mesh.
 const LOD_DRONES: usize = 200;
+/// Above this many drones (a few pixels each at the distance such a swarm is seen from),
+/// drones are flat diamonds, force arrows lose their (sub-pixel) heads, trails are shorter
+/// still, and only selected drones get a setpoint marker (every drone keeps its setpoint line).
+/// On a software rasteriser the cost is per primitive, so this is what keeps 1000 drones cheap.
+const LOD_FAR_DRONES: usize = 500;
+/// Trail points drawn per drone above [`LOD_FAR_DRONES`].
+const LOD_FAR_TRAIL_POINTS: usize = 6;
 /// Trail points drawn per drone above [`LOD_DRONES`].
 const LOD_TRAIL_POINTS: usize = 12;
 /// Rows shown at most in the drone table.
@@ -45,6 +52,46 @@ const BENCH_WARMUP: usize = 60;
 
 thread_local! {
     static APP: RefCell<Option<App>> = const { RefCell::new(None) };
+    /// Drone ids whose table rows are on screen, kept by [`ROW_OBSERVER`]'s callback.
+    static ROWS_ON_SCREEN: RefCell<BTreeSet<u32>> = const { RefCell::new(BTreeSet::new()) };
+    /// Watches the drone table's rows (None where the browser lacks IntersectionObserver).
+    static ROW_OBSERVER: Option<web_sys::IntersectionObserver> = new_row_observer();
+}
+
+/// An IntersectionObserver that keeps [`ROWS_ON_SCREEN`]: rows scrolled out of the panel are
+/// not rewritten each panel tick (for big swarms that relayout was a sixth of the frame).
+fn new_row_observer() -> Option<web_sys::IntersectionObserver> {
+    let callback = Closure::<dyn FnMut(js_sys::Array)>::new(|entries: js_sys::Array| {
+        ROWS_ON_SCREEN.with(|set| {
+            let mut set = set.borrow_mut();
+            for entry in entries.iter() {
+                let Ok(entry) = entry.dyn_into::<web_sys::IntersectionObserverEntry>() else {
+                    continue;
+                };
+                let Some(id) = entry
+                    .target()
+                    .get_attribute("data-id")
+                    .and_then(|s| s.parse().ok())
+                else {
+                    continue;
+                };
+                if entry.is_intersecting() {
+                    set.insert(id);
+                } else {
+                    set.remove(&id);
+                }
+            }
+        });
+    });
+    let observer = web_sys::IntersectionObserver::new(callback.as_ref().unchecked_ref()).ok()?;
+    // It lives as long as the page.
+    callback.forget();
+    Some(observer)
+}
+
+/// Whether drone `id`'s table row should be refreshed: it is on screen, or nothing observes.
+fn row_on_screen(id: u32) -> bool {
+    ROW_OBSERVER.with(|o| o.is_none()) || ROWS_ON_SCREEN.with(|s| s.borrow().contains(&id))
 }
 
 fn with_app<R>(f: impl FnOnce(&mut App) -> R) -> Option<R> {
@@ -794,7 +841,10 @@ impl App {
             }
         }
         // Level of detail: big swarms get shorter trails (the view is a carpet of them anyway).
-        let trail_points = if self.state.drones.len() > LOD_DRONES {
+        let far = self.state.drones.len() > LOD_FAR_DRONES;
+        let trail_points = if far {
+            LOD_FAR_TRAIL_POINTS
+        } else if self.state.drones.len() > LOD_DRONES {
             LOD_TRAIL_POINTS
         } else {
             state::TRAIL_POINTS
@@ -825,20 +875,27 @@ impl App {
             }
             let airborne = !matches!(d.status, FlightStatus::Idle | FlightStatus::Landed);
             if airborne {
-                self.marker_instances.push(
-                    d.setpoint_m,
-                    [1.0, 0.0, 0.0, 0.0],
-                    [0.02; 3],
-                    [0.3, 1.0, 0.6, 1.0],
-                );
+                if !far || selected {
+                    self.marker_instances.push(
+                        d.setpoint_m,
+                        [1.0, 0.0, 0.0, 0.0],
+                        [0.02; 3],
+                        [0.3, 1.0, 0.6, 1.0],
+                    );
+                }
                 self.lines
                     .segment(d.position_m, d.setpoint_m, [0.3, 1.0, 0.6, 0.6]);
             }
             if self.show_forces {
                 let f = d.force_n;
                 let colour = state::force_colour(math::length(f), FORCE_FULL_SCALE_N);
-                self.lines
-                    .arrow(d.position_m, math::scale(f, FORCE_ARROW_M_PER_N), colour);
+                let vector_m = math::scale(f, FORCE_ARROW_M_PER_N);
+                if far {
+                    self.lines
+                        .segment(d.position_m, math::add(d.position_m, vector_m), colour);
+                } else {
+                    self.lines.arrow(d.position_m, vector_m, colour);
+                }
             }
             if self.show_trails
                 && let Some(trail) = self.state.trails.get(&d.id)
@@ -909,7 +966,9 @@ impl App {
         let view_proj = self.camera.view_proj(w / h);
         let meshes = &self.renderer.meshes;
         // Level of detail: big swarms get the simpler drone mesh.
-        let drone = if self.state.drones.len() > LOD_DRONES {
+        let drone = if self.state.drones.len() > LOD_FAR_DRONES {
+            meshes.drone_far
+        } else if self.state.drones.len() > LOD_DRONES {
             meshes.drone_low
         } else {
             meshes.drone
@@ -1053,12 +1112,31 @@ impl App {
                     r#"<tr><td colspan="6">… and {more} more</td></tr>"#
                 ));
             }
+            ROW_OBSERVER.with(|o| {
+                if let Some(o) = o {
+                    o.disconnect();
+                }
+            });
+            ROWS_ON_SCREEN.with(|s| s.borrow_mut().clear());
             body.set_inner_html(&html);
+            let rows = body.children();
+            ROW_OBSERVER.with(|o| {
+                if let Some(o) = o {
+                    for i in 0..ids.len() {
+                        if let Some(row) = rows.item(i as u32) {
+                            o.observe(&row);
+                        }
+                    }
+                }
+            });
             self.roster_drawn = ids.clone();
             self.selection_drawn.clear();
         }
         let rows = body.children();
         for (i, id) in ids.iter().enumerate() {
+            if !row_on_screen(*id) {
+                continue;
+            }
             let (Some(row), Some(d)) = (rows.item(i as u32), self.state.drones.get(id)) else {
                 continue;
             };
@@ -1567,6 +1645,14 @@ async fn run() -> Result<(), String> {
         .and_then(|n| n.parse::<usize>().ok())
         .map(|n| n.clamp(1, 20_000));
     let token = params.get("token").filter(|t| !t.is_empty());
+    // `?forces=0` / `?trails=0`: start with force arrows / trails hidden (also for bench runs).
+    let show_forces = params.get("forces").as_deref() != Some("0");
+    let show_trails = params.get("trails").as_deref() != Some("0");
+    for (id, on) in [("show-forces", show_forces), ("show-trails", show_trails)] {
+        if let Some(cb) = el(id).and_then(|e| e.dyn_into::<web_sys::HtmlInputElement>().ok()) {
+            cb.set_checked(on);
+        }
+    }
     let canvas = el("view")
         .and_then(|e| e.dyn_into::<web_sys::HtmlCanvasElement>().ok())
         .ok_or("no <canvas id=view>")?;
@@ -1613,8 +1699,8 @@ async fn run() -> Result<(), String> {
         bench,
         bench_stats: BenchStats::default(),
         frames_drawn: 0,
-        show_forces: true,
-        show_trails: true,
+        show_forces,
+        show_trails,
         drag: Drag::None,
         pointers: BTreeMap::new(),
         lines: Lines::default(),

@@ -198,6 +198,26 @@ impl MeshBuilder {
         }
     }
 
+    /// A flat diamond (an octahedron with half-extents `half`), its front half (+x) shaded
+    /// `front` and its back half `back`: a heading marker of few triangles.
+    pub fn diamond(&mut self, half: Vec3, front: f32, back: f32) {
+        let px = [half[0], 0.0, 0.0];
+        let nx = [-half[0], 0.0, 0.0];
+        let py = [0.0, half[1], 0.0];
+        let ny = [0.0, -half[1], 0.0];
+        let pz = [0.0, 0.0, half[2]];
+        let nz = [0.0, 0.0, -half[2]];
+        for (a, b, shade) in [
+            (px, py, front),
+            (py, nx, back),
+            (nx, ny, back),
+            (ny, px, front),
+        ] {
+            self.triangle(a, b, pz, shade);
+            self.triangle(b, a, nz, shade);
+        }
+    }
+
     /// An octahedron of radius `r` about the origin.
     pub fn octahedron(&mut self, r: f32, shade: f32) {
         let px = [r, 0.0, 0.0];
@@ -232,6 +252,9 @@ pub struct Meshes {
     /// The quadrotor at low detail (big swarms): body and two crossed arms, the front arm
     /// lighter.
     pub drone_low: MeshRange,
+    /// The quadrotor for the biggest swarms, a few pixels each: a flat diamond, its front
+    /// half lighter (heading and attitude still show).
+    pub drone_far: MeshRange,
     /// A unit cube from -0.5 to 0.5 (obstacles).
     pub cube: MeshRange,
     /// A marker of radius 1 (setpoints, waypoints, flashes).
@@ -279,6 +302,12 @@ impl Meshes {
             count: b.vertices() - start,
         };
         let start = b.vertices();
+        b.diamond([0.05, 0.035, 0.012], 1.25, 0.6);
+        let drone_far = MeshRange {
+            first: start,
+            count: b.vertices() - start,
+        };
+        let start = b.vertices();
         b.cuboid([0.0; 3], [0.5; 3], 1.0);
         let cube = MeshRange {
             first: start,
@@ -294,6 +323,7 @@ impl Meshes {
             floats: b.floats,
             drone,
             drone_low,
+            drone_far,
             cube,
             marker,
         }
@@ -364,6 +394,7 @@ mod tests {
         assert_eq!(m.cube.count, 36);
         assert_eq!(m.drone_low.count, 3 * 36);
         assert!(m.drone_low.count * 3 <= m.drone.count);
+        assert_eq!(m.drone_far.count, 24);
         assert_eq!(m.marker.count, 24);
         assert_eq!(m.drone.first, 0);
         assert_eq!(
