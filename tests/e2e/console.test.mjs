@@ -2,10 +2,11 @@
 // server with 4 simulated drones on a free port. Every wait is on a condition.
 import { describe, before, after, test } from 'node:test';
 import assert from 'node:assert/strict';
-import { copyFileSync } from 'node:fs';
+import { copyFileSync, mkdtempSync, readdirSync, rmSync } from 'node:fs';
+import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import {
-  ARTEFACTS, EMBEDDED_WEB, ROOT, api, consoleState, freePort, launch, pixelStats, project, startServer, waitFor,
+  ARTEFACTS, EMBEDDED_WEB, ROOT, api, post, consoleState, freePort, launch, pixelStats, project, startServer, waitFor,
 } from './lib.mjs';
 
 const DRONES = 4;
@@ -240,6 +241,54 @@ describe('console against the real server', () => {
     copyFileSync(path, join(ROOT, 'docs', 'screenshot.png'));
   });
 
+  test('the keyboard flies the selected drone too', async () => {
+    const id = (await consoleState(page)).selected[0];
+    const start = (await drones()).find((x) => x.id === id).position_m;
+    await page.focus('#view');
+    await page.keyboard.down('KeyR'); // up
+    await waitFor('the key to show in the pad indicator', async () => (await page.getAttribute('#pad-status', 'data-active')) === 'true');
+    await waitFor('the drone to climb 0.25 m', async () => {
+      const now = (await drones()).find((x) => x.id === id).position_m;
+      return now[2] - start[2] > 0.25;
+    }, { timeoutMs: 20000 });
+    await page.keyboard.up('KeyR');
+    await waitFor('the indicator to go idle', async () => (await page.getAttribute('#pad-status', 'data-active')) === 'false');
+    // Released, the drone comes to a stop (where the setpoint stopped).
+    let prev = null;
+    await waitFor('the drone to hold its height', async () => {
+      const z = (await drones()).find((x) => x.id === id).position_m[2];
+      const still = prev !== null && Math.abs(z - prev) < 0.01;
+      prev = z;
+      return still;
+    }, { timeoutMs: 20000, intervalMs: 500 });
+  });
+
+  test('a ctrl-drag box selects every drone inside it', async () => {
+    const list = await drones();
+    const pts = await Promise.all(list.map((d) => project(page, d.position_m)));
+    const m = 40; // [px] around the outermost drones
+    const box = {
+      x0: Math.min(...pts.map((p) => p.x)) - m, y0: Math.min(...pts.map((p) => p.y)) - m,
+      x1: Math.max(...pts.map((p) => p.x)) + m, y1: Math.max(...pts.map((p) => p.y)) + m,
+    };
+    assert.ok(inView({ x: box.x0, y: box.y0 }) && inView({ x: box.x1, y: box.y1 }), `box ${JSON.stringify(box)} is not in the open view`);
+    await page.keyboard.down('Control');
+    await page.mouse.move(box.x0, box.y0);
+    await page.mouse.down();
+    await page.mouse.move((box.x0 + box.x1) / 2, (box.y0 + box.y1) / 2, { steps: 4 });
+    await page.mouse.move(box.x1, box.y1, { steps: 4 });
+    await page.mouse.up();
+    await page.keyboard.up('Control');
+    const want = list.map((d) => d.id).sort((a, b) => a - b);
+    let sel = [];
+    await waitFor('every drone selected', async () => {
+      sel = [...(await consoleState(page)).selected].sort((a, b) => a - b);
+      return JSON.stringify(sel) === JSON.stringify(want);
+    }).catch((e) => {
+      throw new Error(`${e.message}: selected ${JSON.stringify(sel)}, drones at ${JSON.stringify(pts)}, box ${JSON.stringify(box)}`);
+    });
+  });
+
   test('the emergency stop button stops every drone', async () => {
     await page.getByRole('button', { name: 'EMERGENCY STOP' }).click();
     await waitFor('every drone emergency-stopped on the ground', async () => {
@@ -265,5 +314,72 @@ describe('console against the real server', () => {
       const st = await page.$$eval('#drone-rows tr[data-id] td.st', (c) => c.map((x) => x.textContent));
       return st.length === DRONES && st.every((s) => s !== 'emergency stop');
     });
+  });
+});
+
+describe('replay of a recorded flight', () => {
+  let rServer;
+  let rBrowser;
+  let rPage;
+  let dir;
+
+  before(async () => {
+    // Record a short flight with the real server: take off, climb, stop the server.
+    dir = mkdtempSync(join(tmpdir(), 'swarmdeck-e2e-rec-'));
+    const recPort = await freePort();
+    const rec = await startServer(recPort, { drones: 2, log: 'server-record.log', extra: ['--record', dir] });
+    const r = await post(rec.base, '/swarm/commands', { type: 'takeoff', height_m: 0.6 });
+    assert.equal(r.status, 200, JSON.stringify(r.body));
+    await waitFor('the recorded drones to climb', async () => {
+      const list = await api(rec.base, '/drones');
+      return list.every((d) => d.position_m[2] > 0.4);
+    }, { timeoutMs: 30000 });
+    // A few seconds of hover too, so the replay is long enough to pause mid-flight.
+    const health = async () => (await fetch(`${rec.base}/api/v1/health`).then((x) => x.json())).t_s;
+    const t0 = await health();
+    await waitFor('3 s of recorded hover', async () => (await health()) > t0 + 3, { timeoutMs: 30000 });
+    await rec.stop();
+    const files = readdirSync(dir).filter((f) => f.endsWith('.mcap'));
+    assert.equal(files.length, 1, `recordings: ${files}`);
+    const replayPort = await freePort();
+    rServer = await startServer(replayPort, { drones: 1, log: 'server-replay.log', extra: ['--replay', join(dir, files[0])] });
+    rBrowser = await launch();
+    rPage = await rBrowser.newPage({ viewport: { width: 1280, height: 800 } });
+    await rPage.goto(`${rServer.base}/?backend=gl`);
+    await rPage.waitForSelector('#view[data-ready="true"]', { timeout: 60000 });
+  });
+
+  after(async () => {
+    if (rPage) await rPage.screenshot({ path: join(ARTEFACTS, '05-replay.png') }).catch(() => {});
+    await rBrowser?.close();
+    await rServer?.stop();
+    if (dir) rmSync(dir, { recursive: true, force: true });
+  });
+
+  test('the timeline shows the recording and pauses, plays and seeks it', async () => {
+    await rPage.waitForSelector('#replay:not([hidden])', { timeout: 15000 });
+    const status = await api(rServer.base, '/replay');
+    assert.ok(status.duration_s > 1, `duration ${status.duration_s}`);
+    assert.match(await rPage.textContent('#replay-file'), /\.mcap$/);
+    // The recorded drones are in the list.
+    await waitFor('the recorded drones in the table', async () => (await rPage.locator('#drone-rows tr[data-id]').count()) === 2);
+    // Pause (or play, whichever the button offers), and the server follows.
+    const toggle = rPage.locator('#replay-toggle');
+    const wasPaused = status.paused;
+    await toggle.click();
+    await waitFor('the server to flip pause', async () => (await api(rServer.base, '/replay')).paused === !wasPaused);
+    if (wasPaused) {
+      await toggle.click();
+      await waitFor('paused again', async () => (await api(rServer.base, '/replay')).paused === true);
+    }
+    await waitFor('the button to offer Play', async () => (await toggle.textContent()) === 'Play');
+    // Seek with the slider while paused: the server jumps there and stays.
+    const target = Math.min(1.0, status.duration_s / 2);
+    await rPage.locator('#replay-seek').fill(String(target));
+    await waitFor(`the replay at ${target} s`, async () => {
+      const s = await api(rServer.base, '/replay');
+      return Math.abs(s.position_s - target) < 0.15 && s.paused;
+    });
+    await waitFor('the page to show the position', async () => (await rPage.textContent('#replay-pos')).startsWith(target.toFixed(1)));
   });
 });

@@ -58,13 +58,14 @@ export const SERVER_BIN = process.env.SWARMDECK_BIN ?? join(TARGET, 'debug', 'sw
 export const EMBEDDED_WEB = process.env.SWARMDECK_BIN !== undefined;
 
 /**
- * Starts the server on `port` with `drones` simulated drones; resolves when healthy. `banner()`
+ * Starts the server on `port` with `drones` simulated drones and `extra` arguments; resolves
+ * when healthy. `banner()`
  * returns what it printed on stdout so far.
  */
-export async function startServer(port, { drones = 4, log = 'server.log' } = {}) {
+export async function startServer(port, { drones = 4, log = 'server.log', extra = [] } = {}) {
   statSync(SERVER_BIN); // fails clearly when the server was not built
   const out = createWriteStream(join(ARTEFACTS, log), { flags: 'a' });
-  const args = ['--listen', `127.0.0.1:${port}`, '--drones', String(drones)];
+  const args = ['--listen', `127.0.0.1:${port}`, '--drones', String(drones), ...extra];
   if (!EMBEDDED_WEB) args.push('--web-dir', WEB_DIR);
   const child = spawn(SERVER_BIN, args, { stdio: ['ignore', 'pipe', 'pipe'] });
   let stdout = '';
