@@ -2,6 +2,9 @@
 //! site (`cargo xtask run` and the browser tests set it to `target/web/`), so a released binary
 //! serves the page without the source tree. Without it the table is empty and the server serves
 //! the page from a folder (`--web-dir`, or `web/` beside the binary).
+//!
+//! Text and WASM files are also embedded gzipped (the 4 MB WASM is 1.3 MB so), served to
+//! browsers that accept it.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -25,20 +28,43 @@ fn main() {
         files.sort();
     }
     let mut code = String::from(
-        "/// The embedded site: (path relative to the site root, bytes), sorted by path.\n\
-         pub static EMBEDDED: &[(&str, &[u8])] = &[\n",
+        "/// The embedded site: (path relative to the site root, bytes, gzipped bytes if worth it),\n\
+         /// sorted by path.\n\
+         pub static EMBEDDED: &[super::EmbeddedFile] = &[\n",
     );
-    for (rel, abs) in &files {
+    let gz_dir = out_dir.join("web-gz");
+    for (i, (rel, abs)) in files.iter().enumerate() {
         println!("cargo:rerun-if-changed={}", abs.display());
+        let gz = gzipped(abs).map(|bytes| {
+            std::fs::create_dir_all(&gz_dir).expect("creating OUT_DIR/web-gz");
+            let path = gz_dir.join(format!("{i}.gz"));
+            std::fs::write(&path, bytes).expect("writing a gzipped file");
+            format!("Some(include_bytes!({:?}))", path.display().to_string())
+        });
         writeln!(
             code,
-            "    ({rel:?}, include_bytes!({:?})),",
-            abs.display().to_string()
+            "    ({rel:?}, include_bytes!({:?}), {}),",
+            abs.display().to_string(),
+            gz.as_deref().unwrap_or("None")
         )
         .expect("writing to a String");
     }
     code.push_str("];\n");
     std::fs::write(out_dir.join("embedded_web.rs"), code).expect("writing embedded_web.rs");
+}
+
+/// The file gzipped, if it is of a compressible kind and compression saves a tenth or more.
+fn gzipped(path: &Path) -> Option<Vec<u8>> {
+    use std::io::Write as _;
+    let ext = path.extension()?.to_str()?;
+    if !matches!(ext, "wasm" | "js" | "html" | "css" | "json" | "svg") {
+        return None;
+    }
+    let raw = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut enc = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
+    enc.write_all(&raw).expect("gzip into memory");
+    let gz = enc.finish().expect("gzip into memory");
+    (gz.len() * 10 <= raw.len() * 9).then_some(gz)
 }
 
 /// Every file under `dir`, as (path relative to `root` with `/` separators, absolute path).

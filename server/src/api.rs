@@ -566,15 +566,30 @@ async fn static_file(State(state): State<AppState>, req: Request) -> Response {
             (StatusCode::NOT_FOUND, "not found").into_response()
         };
     };
-    match site.read(path).await {
-        Some(bytes) => (
-            [
-                (header::CONTENT_TYPE, content_type(path)),
-                (header::CACHE_CONTROL, "no-cache"),
-            ],
-            bytes,
-        )
-            .into_response(),
+    let accept_gzip = req
+        .headers()
+        .get(header::ACCEPT_ENCODING)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(crate::web_assets::accepts_gzip);
+    match site.read(path, accept_gzip).await {
+        Some(file) => {
+            let mut response = (
+                [
+                    (header::CONTENT_TYPE, content_type(path)),
+                    (header::CACHE_CONTROL, "no-cache"),
+                    (header::VARY, "accept-encoding"),
+                ],
+                file.bytes,
+            )
+                .into_response();
+            if file.gzip {
+                response.headers_mut().insert(
+                    header::CONTENT_ENCODING,
+                    header::HeaderValue::from_static("gzip"),
+                );
+            }
+            response
+        }
         None if path == "index.html" => (
             [(header::CONTENT_TYPE, "text/html; charset=utf-8")],
             NOT_BUILT,

@@ -85,6 +85,13 @@ describe('console against the real server', () => {
     if (EMBEDDED_WEB) {
       // A copy of the binary outside the source tree, without --web-dir: the page is its own.
       assert.match(server.banner(), /web console embedded in the binary/);
+      // The WASM goes out gzipped to a client that accepts it, and unpacks to a WASM module.
+      const r = await fetch(`${server.base}/pkg/swarmdeck_web_bg.wasm`, { headers: { 'accept-encoding': 'gzip' } });
+      assert.equal(r.status, 200);
+      assert.equal(r.headers.get('content-encoding'), 'gzip');
+      assert.equal(r.headers.get('content-type'), 'application/wasm');
+      const wasm = new Uint8Array(await r.arrayBuffer());
+      assert.deepEqual([...wasm.slice(0, 4)], [0, 0x61, 0x73, 0x6d]);
     }
     assert.equal(await page.getAttribute('#view', 'data-backend'), 'WebGL2');
     const { png } = await shot('01-rendered');
