@@ -33,10 +33,10 @@ fn main() {
          pub static EMBEDDED: &[super::EmbeddedFile] = &[\n",
     );
     let gz_dir = out_dir.join("web-gz");
+    std::fs::create_dir_all(&gz_dir).expect("creating OUT_DIR/web-gz");
     for (i, (rel, abs)) in files.iter().enumerate() {
         println!("cargo:rerun-if-changed={}", abs.display());
         let gz = gzipped(abs).map(|bytes| {
-            std::fs::create_dir_all(&gz_dir).expect("creating OUT_DIR/web-gz");
             let path = gz_dir.join(format!("{i}.gz"));
             std::fs::write(&path, bytes).expect("writing a gzipped file");
             format!("Some(include_bytes!({:?}))", path.display().to_string())

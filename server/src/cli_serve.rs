@@ -262,7 +262,7 @@ pub fn run(args: ServeArgs) -> Result<()> {
         };
         let web = match args.web_dir.clone().or(file.web_dir.clone()) {
             Some(dir) => Some(WebSource::dir(&dir).with_context(|| {
-                format!("--web-dir {}: no index.html there (run `cargo xtask build-web`)", dir.display())
+                format!("web dir {}: no index.html there (run `cargo xtask build-web`)", dir.display())
             })?),
             None => default_web(),
         };

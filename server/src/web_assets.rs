@@ -145,6 +145,17 @@ mod tests {
     #[test]
     fn embedded_gzip_is_the_same_file() {
         use std::io::Read as _;
+        // Built by `cargo xtask test` (the site embedded): the WASM must be there, gzipped.
+        // A plain `cargo test` embeds nothing and checks only the empty table.
+        if option_env!("SWARMDECK_WEB_DIST").is_some() {
+            let wasm = generated::EMBEDDED
+                .iter()
+                .find(|(p, _, _)| p.ends_with(".wasm"));
+            assert!(
+                wasm.is_some_and(|(_, _, gz)| gz.is_some()),
+                "no gzipped WASM"
+            );
+        }
         for (path, raw, gz) in generated::EMBEDDED {
             if let Some(gz) = gz {
                 let mut out = Vec::new();

@@ -37,6 +37,25 @@ const inView = (p) => p.x > 420 && p.x < 990 && p.y > 60 && p.y < 560;
 const drones = () => api(server.base, '/drones');
 const horizontal = (a, b) => Math.hypot(a[0] - b[0], a[1] - b[1]);
 
+/**
+ * The first floor point `from + [dx, dy]` (of `offsets`) that is inside the geofence `g` (with
+ * 0.2 m to spare), in the open view, and drawn at least 40 px from every drone of `list`, or null.
+ */
+const clearFloorSpot = async (from, offsets, list, g) => {
+  for (const [dx, dy] of offsets) {
+    const t = [from[0] + dx, from[1] + dy, 0];
+    if (t[0] < g.min_m[0] + 0.2 || t[0] > g.max_m[0] - 0.2 || t[1] < g.min_m[1] + 0.2 || t[1] > g.max_m[1] - 0.2) continue;
+    const pt = await project(page, t);
+    let clear = inView(pt);
+    for (const o of list) {
+      const po = await project(page, o.position_m);
+      if (Math.hypot(po.x - pt.x, po.y - pt.y) < 40) clear = false;
+    }
+    if (clear) return t;
+  }
+  return null;
+};
+
 // A fake standard-mapping gamepad whose state the test sets in window.__pad; real Gamepad and
 // GamepadButton prototypes, as the WASM side checks them.
 const FAKE_PAD = () => {
@@ -166,18 +185,7 @@ describe('console against the real server', () => {
     assert.ok(horizontal(st.waypoints[0], wp) < 0.05);
     // Shift-click on open floor appends the next one (a drone under the cursor would be selected
     // instead, so pick a spot no drone is drawn near).
-    const list = await drones();
-    let second = null;
-    for (const [dx, dy] of [[0.8, -0.3], [0.8, 0.3], [0.4, -0.6], [-0.2, -0.6]]) {
-      const t = [wp[0] + dx, wp[1] + dy, 0];
-      const pt = await project(page, t);
-      let clear = inView(pt);
-      for (const o of list) {
-        const po = await project(page, o.position_m);
-        if (Math.hypot(po.x - pt.x, po.y - pt.y) < 40) clear = false;
-      }
-      if (clear) { second = t; break; }
-    }
+    const second = await clearFloorSpot(wp, [[0.8, -0.3], [0.8, 0.3], [0.4, -0.6], [-0.2, -0.6]], await drones(), g);
     assert.ok(second, 'found a clear floor spot for the second waypoint');
     const before = (await consoleState(page)).selected;
     await shiftClick(await project(page, second));
@@ -198,18 +206,7 @@ describe('console against the real server', () => {
     const scene = await api(server.base, '/scene');
     const g = scene.geofence;
     // A floor point inside the fence away from every drone (on screen and in the world).
-    let target = null;
-    for (const [dx, dy] of [[0.8, 0.6], [-0.8, 0.6], [0.8, -0.6], [-0.8, -0.6], [0, 1], [1, 0]]) {
-      const t = [d.position_m[0] + dx, d.position_m[1] + dy, 0];
-      if (t[0] < g.min_m[0] + 0.2 || t[0] > g.max_m[0] - 0.2 || t[1] < g.min_m[1] + 0.2 || t[1] > g.max_m[1] - 0.2) continue;
-      const pt = await project(page, t);
-      let clear = inView(pt);
-      for (const o of list) {
-        const po = await project(page, o.position_m);
-        if (Math.hypot(po.x - pt.x, po.y - pt.y) < 40) clear = false;
-      }
-      if (clear) { target = t; break; }
-    }
+    const target = await clearFloorSpot(d.position_m, [[0.8, 0.6], [-0.8, 0.6], [0.8, -0.6], [-0.8, -0.6], [0, 1], [1, 0]], list, g);
     assert.ok(target, 'found a clear floor point');
     const pt = await project(page, target);
     await page.mouse.click(pt.x, pt.y);
@@ -331,7 +328,7 @@ describe('replay of a recorded flight', () => {
   let dir;
 
   before(async () => {
-    // Record a short flight with the real server: take off, climb, stop the server.
+    // Record a short flight with the real server: take off, climb, hover, stop the server.
     dir = mkdtempSync(join(tmpdir(), 'swarmdeck-e2e-rec-'));
     const recPort = await freePort();
     const rec = await startServer(recPort, { drones: 2, log: 'server-record.log', extra: ['--record', dir] });
@@ -342,9 +339,8 @@ describe('replay of a recorded flight', () => {
       return list.every((d) => d.position_m[2] > 0.4);
     }, { timeoutMs: 30000 });
     // A few seconds of hover too, so the replay is long enough to pause mid-flight.
-    const health = async () => (await fetch(`${rec.base}/api/v1/health`).then((x) => x.json())).t_s;
-    const t0 = await health();
-    await waitFor('3 s of recorded hover', async () => (await health()) > t0 + 3, { timeoutMs: 30000 });
+    const t0 = (await api(rec.base, '/health')).t_s;
+    await waitFor('3 s of recorded hover', async () => (await api(rec.base, '/health')).t_s > t0 + 3, { timeoutMs: 30000 });
     await rec.stop();
     const files = readdirSync(dir).filter((f) => f.endsWith('.mcap'));
     assert.equal(files.length, 1, `recordings: ${files}`);

@@ -30,17 +30,37 @@ const FORCE_ARROW_M_PER_N: f32 = 5.0;
 const FORCE_FULL_SCALE_N: f32 = 0.1;
 /// Drag distance below which a press is a click [CSS px].
 const CLICK_SLOP_PX: f32 = 5.0;
-/// Above this many drones, trails are drawn shorter and drones with a simpler mesh.
-const LOD_DRONES: usize = 200;
-/// Above this many drones (a few pixels each at the distance such a swarm is seen from),
-/// drones are flat diamonds, force arrows lose their (sub-pixel) heads, trails are shorter
-/// still, and only selected drones get a setpoint marker (every drone keeps its setpoint line).
-/// On a software rasteriser the cost is per primitive, so this is what keeps 1000 drones cheap.
-const LOD_FAR_DRONES: usize = 500;
-/// Trail points drawn per drone above [`LOD_FAR_DRONES`].
-const LOD_FAR_TRAIL_POINTS: usize = 6;
-/// Trail points drawn per drone above [`LOD_DRONES`].
-const LOD_TRAIL_POINTS: usize = 12;
+/// How much detail each drone gets, by swarm size. On a software rasteriser the cost is per
+/// primitive, so big swarms (a few pixels per drone at the distance they are seen from) get
+/// fewer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Lod {
+    /// Up to 200 drones: the full mesh, setpoint markers, arrows, full trails.
+    Full,
+    /// Up to 500: the simpler mesh and 12-point trails.
+    Low,
+    /// Above: flat diamonds, force arrows without their (sub-pixel) heads, 6-point trails,
+    /// setpoint markers only on selected drones (every drone keeps its setpoint line).
+    Far,
+}
+
+impl Lod {
+    fn of(drones: usize) -> Self {
+        match drones {
+            0..=200 => Self::Full,
+            201..=500 => Self::Low,
+            _ => Self::Far,
+        }
+    }
+
+    fn trail_points(self) -> usize {
+        match self {
+            Self::Full => state::TRAIL_POINTS,
+            Self::Low => 12,
+            Self::Far => 6,
+        }
+    }
+}
 /// Rows shown at most in the drone table.
 const MAX_TABLE_ROWS: usize = 100;
 /// localStorage key of the gamepad mapping.
@@ -59,7 +79,7 @@ thread_local! {
 }
 
 /// An IntersectionObserver that keeps [`ROWS_ON_SCREEN`]: rows scrolled out of the panel are
-/// not rewritten each panel tick (for big swarms that relayout was a sixth of the frame).
+/// not rewritten each panel tick (at 1000 drones the 100-row relayout cost about 6 ms a frame).
 fn new_row_observer() -> Option<web_sys::IntersectionObserver> {
     let callback = Closure::<dyn FnMut(js_sys::Array)>::new(|entries: js_sys::Array| {
         ROWS_ON_SCREEN.with(|set| {
@@ -87,6 +107,18 @@ fn new_row_observer() -> Option<web_sys::IntersectionObserver> {
     // It lives as long as the page.
     callback.forget();
     Some(observer)
+}
+
+/// Watches the first `count` of `rows` (a fresh table) in place of the rows watched before.
+fn observe_rows(rows: &web_sys::HtmlCollection, count: usize) {
+    ROWS_ON_SCREEN.with(|s| s.borrow_mut().clear());
+    ROW_OBSERVER.with(|o| {
+        let Some(o) = o else { return };
+        o.disconnect();
+        for row in (0..count as u32).filter_map(|i| rows.item(i)) {
+            o.observe(&row);
+        }
+    });
 }
 
 /// Whether drone `id`'s table row should be refreshed: it is on screen, or nothing observes.
@@ -840,15 +872,9 @@ impl App {
                     .box_edges(o.min_m, o.max_m, [1.0, 0.7, 0.35, 1.0]);
             }
         }
-        // Level of detail: big swarms get shorter trails (the view is a carpet of them anyway).
-        let far = self.state.drones.len() > LOD_FAR_DRONES;
-        let trail_points = if far {
-            LOD_FAR_TRAIL_POINTS
-        } else if self.state.drones.len() > LOD_DRONES {
-            LOD_TRAIL_POINTS
-        } else {
-            state::TRAIL_POINTS
-        };
+        let lod = Lod::of(self.state.drones.len());
+        let far = lod == Lod::Far;
+        let trail_points = lod.trail_points();
         for d in self.state.drones.values() {
             let selected = self.selection.contains(d.id);
             let colour = match d.status {
@@ -965,13 +991,10 @@ impl App {
         self.build_scene(now);
         let view_proj = self.camera.view_proj(w / h);
         let meshes = &self.renderer.meshes;
-        // Level of detail: big swarms get the simpler drone mesh.
-        let drone = if self.state.drones.len() > LOD_FAR_DRONES {
-            meshes.drone_far
-        } else if self.state.drones.len() > LOD_DRONES {
-            meshes.drone_low
-        } else {
-            meshes.drone
+        let drone = match Lod::of(self.state.drones.len()) {
+            Lod::Full => meshes.drone,
+            Lod::Low => meshes.drone_low,
+            Lod::Far => meshes.drone_far,
         };
         let (cube, marker) = (meshes.cube, meshes.marker);
         let batches = [
@@ -1112,23 +1135,8 @@ impl App {
                     r#"<tr><td colspan="6">… and {more} more</td></tr>"#
                 ));
             }
-            ROW_OBSERVER.with(|o| {
-                if let Some(o) = o {
-                    o.disconnect();
-                }
-            });
-            ROWS_ON_SCREEN.with(|s| s.borrow_mut().clear());
             body.set_inner_html(&html);
-            let rows = body.children();
-            ROW_OBSERVER.with(|o| {
-                if let Some(o) = o {
-                    for i in 0..ids.len() {
-                        if let Some(row) = rows.item(i as u32) {
-                            o.observe(&row);
-                        }
-                    }
-                }
-            });
+            observe_rows(&body.children(), ids.len());
             self.roster_drawn = ids.clone();
             self.selection_drawn.clear();
         }
