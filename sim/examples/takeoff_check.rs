@@ -19,13 +19,13 @@ fn main() {
         config.imu = swarmdeck_sim::ImuConfig::ideal();
     }
     if has("nospread") {
-        config.motor.thrust_gain_spread = 0.0;
+        config.plant.thrust_scale = [swarmdeck_sim::Draw::Fixed(1.0); 4];
     }
     if has("nomocap") {
         config.mocap = swarmdeck_sim::MocapConfig::ideal(250);
     }
     if has("fixedmass") {
-        config.mass = swarmdeck_sim::MassModel::Fixed(0.033);
+        config.plant.mass = swarmdeck_sim::MassModel::Fixed(0.033);
     }
     let Ok(mut world) = World::new(config, &spawns) else {
         return;

@@ -11,7 +11,7 @@ pub const MAX_PHYSICS_HZ: u32 = 32_000;
 /// Rate of the firmware tick [Hz] (the firmware's attitude loop).
 pub const FIRMWARE_HZ: u32 = swarmdeck_firmware::ATTITUDE_HZ;
 /// Most mocap frames in flight (sampled, not yet delivered) per drone.
-pub const MOCAP_QUEUE_CAPACITY: usize = 16;
+pub const MOCAP_QUEUE_CAPACITY: usize = 32;
 
 /// Why a configuration (or a request such as a push) was refused.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -80,35 +80,145 @@ impl Default for MassModel {
     }
 }
 
-/// Motor model options.
+/// How one scalar of a drone's physical truth is chosen: the same for every drone, or drawn per
+/// drone (from the drone's own RNG stream, so it does not depend on the other drones).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct MotorConfig {
-    /// First-order time constant of the rotor speed [s] (see [`MOTOR_TIME_CONSTANT_S`]).
-    pub time_constant_s: f32,
-    /// Half-width of the uniform per-motor thrust-gain spread (0.03 = ±3 %) [-].
-    pub thrust_gain_spread: f32,
+pub enum Draw {
+    /// Every drone gets this value.
+    Fixed(f32),
+    /// Drawn uniformly in `[min, max]` per drone.
+    Uniform {
+        /// Smallest value.
+        min: f32,
+        /// Largest value.
+        max: f32,
+    },
 }
 
-impl Default for MotorConfig {
-    fn default() -> Self {
-        Self {
-            time_constant_s: MOTOR_TIME_CONSTANT_S,
-            thrust_gain_spread: 0.03,
+impl Draw {
+    /// The centre of the distribution (the value itself when fixed).
+    pub fn centre(self) -> f32 {
+        match self {
+            Self::Fixed(v) => v,
+            Self::Uniform { min, max } => 0.5 * (min + max),
+        }
+    }
+
+    /// Checks both ends against `[lo, hi]` and `min <= max`.
+    pub(crate) fn check(self, field: &'static str, lo: f32, hi: f32) -> Result<(), ConfigError> {
+        match self {
+            Self::Fixed(v) => check(field, v, lo, hi),
+            Self::Uniform { min, max } => {
+                check(field, min, lo, hi)?;
+                check(field, max, min, hi)
+            }
         }
     }
 }
 
-/// IMU noise and bias (BMI088 on a CF2.1).
+/// The physical truth of each simulated drone, drawn per drone. The controller never reads
+/// these; it keeps its own nominal values (`swarmdeck_firmware::Params`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlantConfig {
+    /// Mass [kg].
+    pub mass: MassModel,
+    /// Multiplies the published inertia diagonal [`INERTIA_KG_M2`] [-].
+    pub inertia_scale: Draw,
+    /// First-order time constant of a motor speeding up [s].
+    pub motor_tau_up_s: Draw,
+    /// First-order time constant of a motor slowing down [s].
+    pub motor_tau_down_s: Draw,
+    /// Thrust of each motor M1..M4 as a multiple of the thrust fit [-] (a damaged propeller: < 1).
+    pub thrust_scale: [Draw; 4],
+    /// Rotor drag torque per thrust [m].
+    pub torque_per_thrust_m: Draw,
+    /// Offset of the centre of mass from the geometric centre, body frame [m].
+    pub com_offset_m: [Draw; 3],
+    /// Centre-to-motor distance [m].
+    pub arm_length_m: Draw,
+}
+
+impl Default for PlantConfig {
+    fn default() -> Self {
+        let gain = Draw::Uniform {
+            min: 0.97,
+            max: 1.03,
+        };
+        Self {
+            mass: MassModel::default(),
+            inertia_scale: Draw::Fixed(1.0),
+            motor_tau_up_s: Draw::Fixed(MOTOR_TIME_CONSTANT_S),
+            motor_tau_down_s: Draw::Fixed(MOTOR_TIME_CONSTANT_S),
+            thrust_scale: [gain; 4],
+            torque_per_thrust_m: Draw::Fixed(TORQUE_PER_THRUST_M),
+            com_offset_m: [Draw::Fixed(0.0); 3],
+            arm_length_m: Draw::Fixed(ARM_M),
+        }
+    }
+}
+
+impl PlantConfig {
+    /// Every drone exactly nominal: the published centre of every quantity, no spread
+    /// (mass 0.033 kg).
+    pub fn nominal() -> Self {
+        let d = Self::default();
+        let fix = |x: Draw| Draw::Fixed(x.centre());
+        Self {
+            mass: MassModel::Fixed(0.033),
+            inertia_scale: fix(d.inertia_scale),
+            motor_tau_up_s: fix(d.motor_tau_up_s),
+            motor_tau_down_s: fix(d.motor_tau_down_s),
+            thrust_scale: d.thrust_scale.map(fix),
+            torque_per_thrust_m: fix(d.torque_per_thrust_m),
+            com_offset_m: d.com_offset_m.map(fix),
+            arm_length_m: fix(d.arm_length_m),
+        }
+    }
+
+    fn validate(&self) -> Result<(), ConfigError> {
+        match self.mass {
+            MassModel::Fixed(kg) => check("plant.mass_kg", kg, 0.005, 1.0)?,
+            MassModel::Uniform { min_kg, max_kg } => {
+                check("plant.mass_kg", min_kg, 0.005, 1.0)?;
+                check("plant.mass_kg", max_kg, min_kg, 1.0)?;
+            }
+        }
+        self.inertia_scale.check("plant.inertia_scale", 0.1, 10.0)?;
+        self.motor_tau_up_s
+            .check("plant.motor_tau_up_s", 1e-4, 1.0)?;
+        self.motor_tau_down_s
+            .check("plant.motor_tau_down_s", 1e-4, 1.0)?;
+        for t in self.thrust_scale {
+            t.check("plant.thrust_scale", 0.0, 2.0)?;
+        }
+        self.torque_per_thrust_m
+            .check("plant.torque_per_thrust_m", 0.0, 0.1)?;
+        for c in self.com_offset_m {
+            c.check("plant.com_offset_m", -0.02, 0.02)?;
+        }
+        self.arm_length_m.check("plant.arm_length_m", 0.02, 0.2)
+    }
+}
+
+/// IMU noise, bias, vibration and delay (BMI088 on a CF2.1).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ImuConfig {
     /// Gyro white noise per sample, σ [rad/s].
     pub gyro_noise_rad_s: f32,
-    /// Largest constant gyro bias per axis (uniform in ±this) [rad/s].
+    /// Largest constant gyro bias per axis at start (uniform in ±this) [rad/s].
     pub gyro_bias_max_rad_s: f32,
+    /// Gyro bias random walk: after `t` seconds each axis has drifted by σ = this·√t
+    /// [rad/s per √s, i.e. rad/s^1.5].
+    pub gyro_bias_walk_rad_s2: f32,
     /// Accelerometer white noise per sample, σ [m/s²].
     pub accel_noise_m_s2: f32,
     /// Largest constant accelerometer bias per axis [m/s²].
     pub accel_bias_max_m_s2: f32,
+    /// Accelerometer vibration amplitude at hover rotor speed [m/s²], at the rotor frequencies,
+    /// growing with the square of the rotor speed.
+    pub vibration_m_s2: f32,
+    /// Delay of the IMU samples the firmware reads [s] (filtering and bus latency).
+    pub delay_s: f32,
 }
 
 impl Default for ImuConfig {
@@ -116,20 +226,26 @@ impl Default for ImuConfig {
         Self {
             gyro_noise_rad_s: 0.01,
             gyro_bias_max_rad_s: 0.01,
+            gyro_bias_walk_rad_s2: 0.0,
             accel_noise_m_s2: 0.15,
             accel_bias_max_m_s2: 0.05,
+            vibration_m_s2: 0.0,
+            delay_s: 0.0,
         }
     }
 }
 
 impl ImuConfig {
-    /// A perfect IMU: no noise, no bias.
+    /// A perfect IMU: no noise, no bias, no vibration, no delay.
     pub fn ideal() -> Self {
         Self {
             gyro_noise_rad_s: 0.0,
             gyro_bias_max_rad_s: 0.0,
+            gyro_bias_walk_rad_s2: 0.0,
             accel_noise_m_s2: 0.0,
             accel_bias_max_m_s2: 0.0,
+            vibration_m_s2: 0.0,
+            delay_s: 0.0,
         }
     }
 }
@@ -140,16 +256,22 @@ pub struct MocapConfig {
     /// Frame rate [Hz]; must divide the physics rate (Vicon in the paper: 250 Hz).
     pub rate_hz: u32,
     /// Latency from sample to arrival at the drone [s]; the pose arrives on the first firmware
-    /// tick at or after `sample time + latency`.
+    /// tick at or after `sample time + latency (+ jitter)`.
     pub latency_s: f32,
+    /// Extra latency per frame, uniform in `[0, jitter_s]` [s]; frames never overtake each other.
+    pub jitter_s: f32,
     /// Position noise per frame and axis, σ [m].
     pub position_noise_m: f32,
     /// Orientation noise per frame and axis (small rotation vector), σ [rad].
     pub orientation_noise_rad: f32,
-    /// Gilbert–Elliott occlusion: chance per frame to enter a dropout [-].
-    pub dropout_enter_prob: f32,
-    /// Gilbert–Elliott occlusion: mean dropout length [frames] (≥ 1).
-    pub dropout_mean_frames: f32,
+    /// Occlusion bursts: how often a dropout starts, on average [1/s].
+    pub dropout_rate_hz: f32,
+    /// Occlusion bursts: mean length of a dropout [s] (geometric in frames, at least one frame).
+    pub dropout_mean_s: f32,
+    /// Outliers (a marker swap, a reflection): how often one frame is wrong, on average [1/s].
+    pub outlier_rate_hz: f32,
+    /// Size of an outlier's position error, in a random direction [m].
+    pub outlier_m: f32,
     /// Tilt of the mocap frame against gravity [deg] (the paper's x/y-offset cause).
     /// Reported position `R_tilt·p`, orientation `R_tilt ⊗ q`.
     pub tilt_deg: f32,
@@ -162,10 +284,13 @@ impl Default for MocapConfig {
         Self {
             rate_hz: 250,
             latency_s: 0.008,
+            jitter_s: 0.0,
             position_noise_m: 0.0005,
             orientation_noise_rad: 0.1f32.to_radians(),
-            dropout_enter_prob: 0.01,
-            dropout_mean_frames: 3.0,
+            dropout_rate_hz: 2.5,
+            dropout_mean_s: 0.012,
+            outlier_rate_hz: 0.0,
+            outlier_m: 0.0,
             tilt_deg: 0.0,
             tilt_axis: Vec3::X,
         }
@@ -173,19 +298,64 @@ impl Default for MocapConfig {
 }
 
 impl MocapConfig {
-    /// A perfect mocap at `rate_hz`: no noise, no latency, no dropouts, no tilt.
+    /// A perfect mocap at `rate_hz`: no noise, no latency, no dropouts, no outliers, no tilt.
     pub fn ideal(rate_hz: u32) -> Self {
         Self {
             rate_hz,
             latency_s: 0.0,
+            jitter_s: 0.0,
             position_noise_m: 0.0,
             orientation_noise_rad: 0.0,
-            dropout_enter_prob: 0.0,
-            dropout_mean_frames: 1.0,
+            dropout_rate_hz: 0.0,
+            dropout_mean_s: 0.0,
+            outlier_rate_hz: 0.0,
+            outlier_m: 0.0,
             tilt_deg: 0.0,
             tilt_axis: Vec3::X,
         }
     }
+}
+
+/// The air and the surroundings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EnvConfig {
+    /// Mean wind [m/s], world frame; acts through the rotor drag.
+    pub wind_m_s: Vec3,
+    /// Turbulence intensity σ of each wind component [m/s] (Dryden-type gusts; 0: none).
+    pub gust_m_s: f32,
+    /// Ground effect near the floor and box tops.
+    pub ground_effect: bool,
+    /// Downwash of a drone on the drones below it.
+    pub downwash: bool,
+    /// Rotor-induced aerodynamic drag (gym-pybullet-drones model).
+    pub rotor_drag: bool,
+    /// A constant extra force on every drone at its centre of mass [N], world frame (the
+    /// server's "wind" fault).
+    pub extra_force_n: Vec3,
+}
+
+impl Default for EnvConfig {
+    fn default() -> Self {
+        Self {
+            wind_m_s: Vec3::ZERO,
+            gust_m_s: 0.0,
+            ground_effect: false,
+            downwash: false,
+            rotor_drag: true,
+            extra_force_n: Vec3::ZERO,
+        }
+    }
+}
+
+/// The radio between the ground station and the drones, as the world's pose stream and the
+/// scenarios' commands see it (the server's own traffic goes through [`crate::radio::SimRadio`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LinkConfig {
+    /// Chance that one transmission is lost, 0..1 [-] (poses are broadcasts: lost; commands are
+    /// acknowledged: retried).
+    pub loss: f32,
+    /// One-way latency of a packet [s].
+    pub latency_s: f32,
 }
 
 /// Battery and power-sensor model.
@@ -248,20 +418,18 @@ pub struct WorldConfig {
     pub seed: u64,
     /// Physics rate [Hz], a multiple of 500 (1000, 2000, 4000, …).
     pub physics_hz: u32,
-    /// Vehicle mass model.
-    pub mass: MassModel,
-    /// Motors.
-    pub motor: MotorConfig,
+    /// Each drone's physical truth.
+    pub plant: PlantConfig,
     /// IMU.
     pub imu: ImuConfig,
     /// Motion capture.
     pub mocap: MocapConfig,
     /// Battery.
     pub battery: BatteryConfig,
-    /// Rotor-induced aerodynamic drag on (gym-pybullet-drones model).
-    pub aero_drag: bool,
-    /// Constant wind, as a force on every drone [N], world frame.
-    pub wind_force_n: Vec3,
+    /// Air, wind, ground effect, downwash.
+    pub env: EnvConfig,
+    /// The radio link of poses and commands.
+    pub radio: LinkConfig,
     /// Static box obstacles.
     pub boxes: Vec<BoxObstacle>,
 }
@@ -271,28 +439,24 @@ impl Default for WorldConfig {
         Self {
             seed: 1,
             physics_hz: 1000,
-            mass: MassModel::default(),
-            motor: MotorConfig::default(),
+            plant: PlantConfig::default(),
             imu: ImuConfig::default(),
             mocap: MocapConfig::default(),
             battery: BatteryConfig::default(),
-            aero_drag: true,
-            wind_force_n: Vec3::ZERO,
+            env: EnvConfig::default(),
+            radio: LinkConfig::default(),
             boxes: Vec::new(),
         }
     }
 }
 
 impl WorldConfig {
-    /// A noiseless, spread-free world (fixed 0.033 kg mass, ideal IMU and mocap at 250 Hz):
-    /// handy for tests that check physics against closed-form answers.
+    /// A noiseless, spread-free world (nominal plant with 0.033 kg, ideal IMU and mocap at
+    /// 250 Hz, no gusts, no radio loss): handy for tests that check physics against
+    /// closed-form answers.
     pub fn ideal() -> Self {
         Self {
-            mass: MassModel::Fixed(0.033),
-            motor: MotorConfig {
-                thrust_gain_spread: 0.0,
-                ..MotorConfig::default()
-            },
+            plant: PlantConfig::nominal(),
             imu: ImuConfig::ideal(),
             mocap: MocapConfig::ideal(250),
             battery: BatteryConfig {
@@ -300,6 +464,12 @@ impl WorldConfig {
                 current_noise_a: 0.0,
                 ..BatteryConfig::default()
             },
+            env: EnvConfig {
+                gust_m_s: 0.0,
+                wind_m_s: Vec3::ZERO,
+                ..EnvConfig::default()
+            },
+            radio: LinkConfig::default(),
             ..Self::default()
         }
     }
@@ -315,9 +485,13 @@ impl WorldConfig {
             return Err(ConfigError::MocapRate(m.rate_hz));
         }
         check("mocap.latency_s", m.latency_s, 0.0, 1.0)?;
-        let frames_in_flight = (m.latency_s * m.rate_hz as f32).ceil() as usize + 1;
+        check("mocap.jitter_s", m.jitter_s, 0.0, 0.1)?;
+        check("radio.latency_s", self.radio.latency_s, 0.0, 0.1)?;
+        check("radio.loss", self.radio.loss, 0.0, 1.0)?;
+        let in_flight_s = m.latency_s + m.jitter_s + self.radio.latency_s;
+        let frames_in_flight = (in_flight_s * m.rate_hz as f32).ceil() as usize + 1;
         if frames_in_flight > MOCAP_QUEUE_CAPACITY {
-            return Err(ConfigError::MocapLatency(m.latency_s));
+            return Err(ConfigError::MocapLatency(in_flight_s));
         }
         check("mocap.position_noise_m", m.position_noise_m, 0.0, 1.0)?;
         check(
@@ -326,8 +500,10 @@ impl WorldConfig {
             0.0,
             1.0,
         )?;
-        check("mocap.dropout_enter_prob", m.dropout_enter_prob, 0.0, 1.0)?;
-        check("mocap.dropout_mean_frames", m.dropout_mean_frames, 1.0, 1e6)?;
+        check("mocap.dropout_rate_hz", m.dropout_rate_hz, 0.0, 1000.0)?;
+        check("mocap.dropout_mean_s", m.dropout_mean_s, 0.0, 60.0)?;
+        check("mocap.outlier_rate_hz", m.outlier_rate_hz, 0.0, 1000.0)?;
+        check("mocap.outlier_m", m.outlier_m, 0.0, 10.0)?;
         check("mocap.tilt_deg", m.tilt_deg, -90.0, 90.0)?;
         check_vec("mocap.tilt_axis", m.tilt_axis, 1e6)?;
         let axis_ok = m.tilt_axis.z == 0.0 && m.tilt_axis.try_normalize().is_some();
@@ -337,30 +513,24 @@ impl WorldConfig {
                 value: f64::from(m.tilt_axis.z),
             });
         }
-        match self.mass {
-            MassModel::Fixed(kg) => check("mass", kg, 0.005, 1.0)?,
-            MassModel::Uniform { min_kg, max_kg } => {
-                check("mass.min_kg", min_kg, 0.005, 1.0)?;
-                check("mass.max_kg", max_kg, min_kg, 1.0)?;
-            }
-        }
-        check(
-            "motor.time_constant_s",
-            self.motor.time_constant_s,
-            1e-4,
-            10.0,
-        )?;
-        check(
-            "motor.thrust_gain_spread",
-            self.motor.thrust_gain_spread,
-            0.0,
-            0.5,
-        )?;
+        self.plant.validate()?;
         let i = &self.imu;
         check("imu.gyro_noise_rad_s", i.gyro_noise_rad_s, 0.0, 10.0)?;
         check("imu.gyro_bias_max_rad_s", i.gyro_bias_max_rad_s, 0.0, 10.0)?;
+        check(
+            "imu.gyro_bias_walk_rad_s2",
+            i.gyro_bias_walk_rad_s2,
+            0.0,
+            1.0,
+        )?;
         check("imu.accel_noise_m_s2", i.accel_noise_m_s2, 0.0, 100.0)?;
         check("imu.accel_bias_max_m_s2", i.accel_bias_max_m_s2, 0.0, 100.0)?;
+        check("imu.vibration_m_s2", i.vibration_m_s2, 0.0, 100.0)?;
+        check("imu.delay_s", i.delay_s, 0.0, 0.05)?;
+        let e = &self.env;
+        check_vec("env.wind_m_s", e.wind_m_s, 20.0)?;
+        check("env.gust_m_s", e.gust_m_s, 0.0, 10.0)?;
+        check_vec("env.extra_force_n", e.extra_force_n, 100.0)?;
         let b = &self.battery;
         check("battery.capacity_mah", b.capacity_mah, 1.0, 1e6)?;
         check(
@@ -384,7 +554,6 @@ impl WorldConfig {
         )?;
         check("battery.voltage_noise_v", b.voltage_noise_v, 0.0, 1.0)?;
         check("battery.current_noise_a", b.current_noise_a, 0.0, 10.0)?;
-        check_vec("wind_force_n", self.wind_force_n, 100.0)?;
         for bx in &self.boxes {
             check_vec("boxes.min_m", bx.min_m, 1e5)?;
             check_vec("boxes.max_m", bx.max_m, 1e5)?;

@@ -64,7 +64,7 @@ impl Env {
         Self {
             dt_s: dt,
             tick_s: 1.0 / crate::config::FIRMWARE_HZ as f32,
-            motor_keep: libm::expf(-dt / c.motor.time_constant_s),
+            motor_keep: libm::expf(-dt / c.plant.motor_tau_up_s.centre()),
             power_coeff: crate::motor::power_coefficient(
                 0.033,
                 c.battery.hover_current_a,
@@ -85,12 +85,12 @@ impl Env {
             mocap_pos_noise: c.mocap.position_noise_m,
             mocap_rot_noise: c.mocap.orientation_noise_rad,
             mocap_latency_steps: latency_steps,
-            dropout_enter: c.mocap.dropout_enter_prob,
-            dropout_exit: 1.0 / c.mocap.dropout_mean_frames,
+            dropout_enter: (c.mocap.dropout_rate_hz / c.mocap.rate_hz as f32).min(1.0),
+            dropout_exit: 1.0 / (c.mocap.dropout_mean_s * c.mocap.rate_hz as f32).max(1.0),
             mocap_from_world: Quat::from_axis_angle(axis, c.mocap.tilt_deg.to_radians()),
             mocap_tilted: c.mocap.tilt_deg != 0.0,
-            aero_drag: c.aero_drag,
-            wind_force_n: c.wind_force_n,
+            aero_drag: c.env.rotor_drag,
+            wind_force_n: c.env.extra_force_n,
             boxes: c.boxes.clone(),
             zig: Ziggurat::new(),
             mocap_over_crtp: false,
@@ -219,6 +219,15 @@ pub(crate) fn drone_rng(seed: u64, index: usize) -> Xoshiro256PlusPlus {
     Xoshiro256PlusPlus::seed_from_u64(z ^ (z >> 31))
 }
 
+/// One value of `d` for this drone.
+fn draw(rng: &mut Xoshiro256PlusPlus, d: crate::Draw) -> f32 {
+    match d {
+        crate::Draw::Fixed(v) => v,
+        crate::Draw::Uniform { min, max } if max > min => rng.random_range(min..=max),
+        crate::Draw::Uniform { min, .. } => min,
+    }
+}
+
 #[inline]
 fn uniform_sym(rng: &mut Xoshiro256PlusPlus, half_width: f32) -> f32 {
     if half_width > 0.0 {
@@ -310,7 +319,7 @@ fn clamp3(v: Vec3, limit: f32) -> Vec3 {
 impl Drone {
     pub fn new(config: &WorldConfig, spawn: &DroneSpawn, index: usize) -> Self {
         let mut rng = drone_rng(config.seed, index);
-        let mass_kg = match config.mass {
+        let mass_kg = match config.plant.mass {
             MassModel::Fixed(kg) => kg,
             MassModel::Uniform { min_kg, max_kg } => {
                 if max_kg > min_kg {
@@ -320,8 +329,7 @@ impl Drone {
                 }
             }
         };
-        let spread = config.motor.thrust_gain_spread;
-        let thrust_gain = core::array::from_fn(|_| 1.0 + uniform_sym(&mut rng, spread));
+        let thrust_gain = config.plant.thrust_scale.map(|d| draw(&mut rng, d));
         let gb = config.imu.gyro_bias_max_rad_s;
         let gyro_bias = Vec3::new(
             uniform_sym(&mut rng, gb),

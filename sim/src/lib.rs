@@ -55,7 +55,7 @@ pub mod scenario;
 mod world;
 
 pub use config::{
-    BatteryConfig, BoxObstacle, ConfigError, DroneSpawn, ImuConfig, MassModel, MocapConfig,
-    MotorConfig, WorldConfig, rest_height_m,
+    BatteryConfig, BoxObstacle, ConfigError, Draw, DroneSpawn, EnvConfig, ImuConfig, LinkConfig,
+    MassModel, MocapConfig, PlantConfig, WorldConfig, rest_height_m,
 };
 pub use world::{CrtpReceiveError, GroundTruth, MocapLink, Push, World};

@@ -339,7 +339,7 @@ impl World {
         for c in force_n.to_array() {
             check("wind_force_n", c, -100.0, 100.0)?;
         }
-        self.config.wind_force_n = force_n;
+        self.config.env.extra_force_n = force_n;
         self.env.wind_force_n = force_n;
         Ok(())
     }

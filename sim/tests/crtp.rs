@@ -22,7 +22,7 @@ fn spawns() -> Vec<DroneSpawn> {
 fn flight(link: MocapLink) -> Vec<(GroundTruth, TickInput)> {
     let mut config = WorldConfig::default();
     config.mocap.tilt_deg = 0.5;
-    config.mocap.dropout_enter_prob = 0.01;
+    config.mocap.dropout_rate_hz = 2.5;
     let mut w = World::new(config, &spawns()).expect("valid world");
     w.set_mocap_link(link);
     assert_eq!(w.mocap_link(), link);

@@ -33,10 +33,8 @@ fn pwm_for_thrust(thrust_n: f32, v: f32) -> u16 {
 /// A noiseless drone hovering open loop at `z` (symmetric, so it stays level), with the PWM
 /// re-trimmed once to the loaded battery voltage.
 fn hovering_world(z: f32, aero_drag: bool) -> World {
-    let config = WorldConfig {
-        aero_drag,
-        ..WorldConfig::ideal()
-    };
+    let mut config = WorldConfig::ideal();
+    config.env.rotor_drag = aero_drag;
     let mut w = world(config, &[DroneSpawn::at(Vec3::new(0.0, 0.0, z))]);
     let t = 0.033 * GRAVITY_M_S2 / 4.0;
     overrides(&mut w, [pwm_for_thrust(t, 3.95); 4]);
@@ -103,7 +101,7 @@ fn free_fall_accelerates_at_g_and_the_accelerometer_reads_zero() {
 #[test]
 fn resting_on_the_ground_reads_plus_g_and_stays_put() {
     let mut config = WorldConfig::ideal();
-    config.mass = MassModel::Uniform {
+    config.plant.mass = MassModel::Uniform {
         min_kg: 0.029,
         max_kg: 0.039,
     };
@@ -357,8 +355,8 @@ fn mocap_arrives_at_250_hz_with_the_configured_latency() {
 fn mocap_dropouts_follow_the_gilbert_elliott_statistics() {
     let mut config = WorldConfig::ideal();
     config.mocap = MocapConfig {
-        dropout_enter_prob: 0.01,
-        dropout_mean_frames: 3.0,
+        dropout_rate_hz: 2.5,
+        dropout_mean_s: 0.012,
         ..MocapConfig::ideal(250)
     };
     let spawns: Vec<DroneSpawn> = (0..20)
@@ -632,7 +630,7 @@ fn bad_configs_and_indices_are_errors_not_panics() {
     c.mocap.latency_s = 0.5;
     assert!(World::new(c, &[]).is_err());
     let mut c = ok.clone();
-    c.mass = MassModel::Uniform {
+    c.plant.mass = MassModel::Uniform {
         min_kg: 0.04,
         max_kg: 0.03,
     };
