@@ -85,13 +85,14 @@ impl ScenarioName {
 }
 
 /// Options of a scenario run.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct ScenarioConfig {
     /// RNG seed: the same seed gives the same run.
     pub seed: u64,
     /// Number of drones (each flies the same script, offset on a grid).
     pub drones: usize,
-    /// Tilt of the mocap frame against gravity [deg].
+    /// Tilt of the mocap frame against gravity [deg]; when not 0 it replaces the world's
+    /// `mocap.tilt_deg` (the CLI's `--mocap-tilt-deg` shorthand).
     pub mocap_tilt_deg: f32,
     /// Controller preset.
     pub controller: Controller,
@@ -99,6 +100,9 @@ pub struct ScenarioConfig {
     pub physics_hz: u32,
     /// Firmware parameters instead of the controller preset's (ablations, tuning).
     pub params: Option<swarmdeck_firmware::Params>,
+    /// The world the drones fly in (plant truth, sensors, air, radio). The scenario sets its
+    /// seed and physics rate from the fields above and adds its own obstacles.
+    pub world: crate::WorldConfig,
 }
 
 impl Default for ScenarioConfig {
@@ -110,6 +114,7 @@ impl Default for ScenarioConfig {
             controller: Controller::Full,
             physics_hz: 1000,
             params: None,
+            world: crate::WorldConfig::default(),
         }
     }
 }

@@ -57,6 +57,8 @@ struct Score {
 
 struct Run {
     world: World,
+    /// Tilt of the mocap frame the run flies with [deg].
+    mocap_tilt_deg: f32,
     homes: Vec<Vec3>,
     mocap_from_world: Quat,
     scores: Vec<Score>,
@@ -93,9 +95,11 @@ impl Run {
         let mut wc = WorldConfig {
             seed: config.seed,
             physics_hz: config.physics_hz,
-            ..WorldConfig::default()
+            ..config.world.clone()
         };
-        wc.mocap.tilt_deg = config.mocap_tilt_deg;
+        if config.mocap_tilt_deg != 0.0 {
+            wc.mocap.tilt_deg = config.mocap_tilt_deg;
+        }
         let params = config.params.unwrap_or_else(|| config.controller.params());
         let spawns: Vec<DroneSpawn> = homes
             .iter()
@@ -115,6 +119,7 @@ impl Run {
                 .map(|h| BoxObstacle::on_floor(h.x, h.y, Vec3::new(0.6, 0.6, 0.5)))
                 .collect();
         }
+        let mocap_tilt_deg = wc.mocap.tilt_deg;
         let axis = wc.mocap.tilt_axis.try_normalize().unwrap_or(Vec3::X);
         let mocap_from_world = Quat::from_axis_angle(axis, wc.mocap.tilt_deg.to_radians());
         let physics_hz = wc.physics_hz;
@@ -122,6 +127,7 @@ impl Run {
         let steps_per_sample = u64::from((physics_hz / SAMPLE_HZ).max(1));
         Ok(Self {
             world,
+            mocap_tilt_deg,
             scores: vec![Score::default(); homes.len()],
             homes,
             mocap_from_world,
@@ -307,7 +313,7 @@ impl Run {
         r.seed = config.seed;
         r.controller = config.controller.name().into();
         r.drones = self.drones();
-        r.mocap_tilt_deg = config.mocap_tilt_deg;
+        r.mocap_tilt_deg = self.mocap_tilt_deg;
         r.rmse_axis_m = axis.map(|a| (a / n).sqrt());
         r.rmse_m = ((axis[0] + axis[1] + axis[2]) / n).sqrt();
         r.rmse_raw_m = (raw / n).sqrt();
