@@ -19,13 +19,16 @@ pub mod allocation;
 pub mod attitude;
 pub mod crtp;
 pub mod detect;
+mod estimator;
 pub mod filters;
 mod flight;
 pub mod math;
 pub mod motor;
 pub mod params;
 pub mod position;
+mod setpoints;
 pub mod state_machine;
+mod supervisor;
 pub mod types;
 
 pub use flight::{ATTITUDE_HZ, Firmware, POSITION_DIVIDER, POSITION_HZ};

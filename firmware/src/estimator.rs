@@ -1,0 +1,269 @@
+//! The estimator: what the flight code knows about the drone's own motion, built from the
+//! sensors at 500 Hz. Sanitises the IMU, power and mocap samples, low-passes the gyro, runs the
+//! AHRS (corrected by any new mocap pose), keeps the last pose and its age, and averages the
+//! force observer's inputs (world-frame specific force and modelled thrust) over one position
+//! period.
+
+use crate::GRAVITY_M_S2;
+use crate::ahrs::{Ahrs, AhrsGains};
+use crate::filters::LowPass;
+use crate::math::{Quat, Vec3};
+use crate::types::{PowerSample, TickInput};
+
+/// BMI088 gyro range ±2000 °/s [rad/s].
+const GYRO_RANGE_RAD_S: f32 = 34.9;
+/// BMI088 accelerometer range ±24 g [m/s²].
+const ACCEL_RANGE_M_S2: f32 = 24.0 * GRAVITY_M_S2;
+
+/// The force observer's inputs averaged over one position period.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct MeanInputs {
+    /// Mean world-frame specific force [m/s²].
+    pub specific_force_world_m_s2: Vec3,
+    /// Mean world-frame modelled thrust [N].
+    pub thrust_world_n: Vec3,
+}
+
+/// Sensor state of one drone.
+#[derive(Clone, Debug)]
+pub(crate) struct Estimator {
+    gyro_lpf: LowPass,
+    /// The attitude estimate.
+    pub ahrs: Ahrs,
+    /// Low-passed body rate [rad/s].
+    pub gyro_filtered: Vec3,
+    /// Last accepted mocap position [m] (mocap frame).
+    pub pose_position_m: Vec3,
+    /// Ticks since the last accepted pose (`u32::MAX` before the first).
+    pub pose_age_ticks: u32,
+    /// A pose was ever accepted.
+    pub has_pose: bool,
+    /// Battery voltage, lightly filtered [V].
+    pub battery_v: f32,
+    /// Last finite-or-not current sample, checked at 100 Hz by the supervisor [A].
+    pub last_current_a: f32,
+    sum_specific_force_world: Vec3,
+    sum_thrust_world_n: Vec3,
+    sum_count: u32,
+    /// Mean world-frame specific force over the last position period [m/s²].
+    pub mean_specific_force_world: Vec3,
+}
+
+impl Estimator {
+    /// An estimator with no pose yet, the gyro low-pass at `gyro_lpf_hz` [Hz], run every
+    /// `dt_s` [s].
+    pub fn new(gyro_lpf_hz: f32, dt_s: f32) -> Self {
+        Self {
+            gyro_lpf: LowPass::new(gyro_lpf_hz, dt_s),
+            ahrs: Ahrs::default(),
+            gyro_filtered: Vec3::ZERO,
+            pose_position_m: Vec3::ZERO,
+            pose_age_ticks: u32::MAX,
+            has_pose: false,
+            battery_v: PowerSample::default().battery_v,
+            last_current_a: 0.0,
+            sum_specific_force_world: Vec3::ZERO,
+            sum_thrust_world_n: Vec3::ZERO,
+            sum_count: 0,
+            mean_specific_force_world: Vec3::ZERO,
+        }
+    }
+
+    /// Rebuilds the gyro low-pass at a new cut-off [Hz], keeping its output.
+    pub fn set_gyro_lpf(&mut self, gyro_lpf_hz: f32, dt_s: f32) {
+        let y = self.gyro_lpf.y;
+        self.gyro_lpf = LowPass::new(gyro_lpf_hz, dt_s);
+        self.gyro_lpf.reset(y);
+    }
+
+    /// One 500 Hz tick of sensing: sanitise, filter, accept a pose, update the AHRS and the
+    /// battery voltage, and add this tick to the force observer's averages (`modelled_thrust_n`
+    /// is the collective thrust of the modelled motors [N]). `position_limit_m` bounds an
+    /// acceptable pose [m]; `marker_from_body` is `q_bm` (`None` when it is the identity).
+    pub fn sense(
+        &mut self,
+        input: &TickInput,
+        gains: &AhrsGains,
+        marker_from_body: Option<Quat>,
+        position_limit_m: f32,
+        modelled_thrust_n: f32,
+        dt_s: f32,
+    ) {
+        let gyro = input
+            .imu
+            .gyro_rad_s
+            .finite_or_zero()
+            .clamp_abs(Vec3::splat(GYRO_RANGE_RAD_S));
+        let accel_ok = input.imu.accel_m_s2.is_finite();
+        let accel = input
+            .imu
+            .accel_m_s2
+            .finite_or_zero()
+            .clamp_abs(Vec3::splat(ACCEL_RANGE_M_S2));
+        self.gyro_filtered = self.gyro_lpf.update(gyro);
+
+        let mut pose_q = None;
+        match input.pose {
+            Some(pose)
+                if pose.position_m.is_finite()
+                    && pose.position_m.norm_squared() < position_limit_m * position_limit_m =>
+            {
+                let q = pose.mocap_from_marker;
+                if q.is_finite() && q.norm_squared() > 1e-6 {
+                    // The AHRS normalises it.
+                    pose_q = Some(match marker_from_body {
+                        None => q,
+                        Some(m) => q * m,
+                    });
+                    self.pose_position_m = pose.position_m;
+                    self.pose_age_ticks = 0;
+                    self.has_pose = true;
+                } else {
+                    self.pose_age_ticks = self.pose_age_ticks.saturating_add(1);
+                }
+            }
+            _ => self.pose_age_ticks = self.pose_age_ticks.saturating_add(1),
+        }
+        self.ahrs.update(
+            self.gyro_filtered,
+            if accel_ok { accel } else { Vec3::ZERO },
+            pose_q,
+            gains,
+            dt_s,
+        );
+        self.update_power(input.power);
+
+        // Force-observer inputs, averaged over the position period (anti-aliasing).
+        let q = self.ahrs.world_from_body;
+        if accel_ok {
+            self.sum_specific_force_world += q.rotate(accel);
+            self.sum_thrust_world_n += q.z_axis() * modelled_thrust_n;
+            self.sum_count += 1;
+        }
+    }
+
+    /// The battery voltage the PWM compensation uses (it sags with the current).
+    fn update_power(&mut self, power: PowerSample) {
+        if power.battery_v.is_finite() && (1.0..6.0).contains(&power.battery_v) {
+            self.battery_v += (power.battery_v - self.battery_v) * 0.3;
+        }
+        self.last_current_a = power.current_a;
+    }
+
+    /// Ends the averaging period: the means since the last call (`None` when no tick had a
+    /// usable accelerometer sample), and starts the next period.
+    pub fn take_means(&mut self) -> Option<MeanInputs> {
+        if self.sum_count == 0 {
+            return None;
+        }
+        let n = self.sum_count as f32;
+        let means = MeanInputs {
+            specific_force_world_m_s2: self.sum_specific_force_world / n,
+            thrust_world_n: self.sum_thrust_world_n / n,
+        };
+        self.mean_specific_force_world = means.specific_force_world_m_s2;
+        self.clear_sums();
+        Some(means)
+    }
+
+    /// Drops the partial averages (motors just started).
+    pub fn clear_sums(&mut self) {
+        self.sum_count = 0;
+        self.sum_specific_force_world = Vec3::ZERO;
+        self.sum_thrust_world_n = Vec3::ZERO;
+    }
+
+    /// A pose arrived within the last `timeout_ticks` ticks.
+    pub fn pose_fresh(&self, timeout_ticks: u32) -> bool {
+        self.has_pose && self.pose_age_ticks <= timeout_ticks
+    }
+
+    /// Estimated heading [rad].
+    pub fn yaw_rad(&self) -> f32 {
+        self.ahrs.world_from_body.to_euler_zyx().2
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::types::{ImuSample, MocapPose};
+
+    fn gains() -> AhrsGains {
+        AhrsGains {
+            kp_acc: 0.4,
+            kp_mocap: 2.0,
+            ki: 0.0,
+            mocap_delay_updates: 0,
+        }
+    }
+
+    fn resting(pose: Option<MocapPose>) -> TickInput {
+        TickInput {
+            imu: ImuSample {
+                gyro_rad_s: Vec3::ZERO,
+                accel_m_s2: Vec3::Z * GRAVITY_M_S2,
+            },
+            power: PowerSample::default(),
+            pose,
+        }
+    }
+
+    #[test]
+    fn a_pose_is_accepted_and_then_ages() {
+        let mut e = Estimator::new(80.0, 0.002);
+        assert!(!e.pose_fresh(100));
+        let pose = MocapPose {
+            position_m: Vec3::new(1.0, 2.0, 0.5),
+            mocap_from_marker: Quat::IDENTITY,
+        };
+        e.sense(&resting(Some(pose)), &gains(), None, 1000.0, 0.0, 0.002);
+        assert_eq!(e.pose_position_m, pose.position_m);
+        assert_eq!(e.pose_age_ticks, 0);
+        for _ in 0..10 {
+            e.sense(&resting(None), &gains(), None, 1000.0, 0.0, 0.002);
+        }
+        assert_eq!(e.pose_age_ticks, 10);
+        assert!(e.pose_fresh(10));
+        assert!(!e.pose_fresh(9));
+    }
+
+    #[test]
+    fn bad_samples_are_refused_without_panicking() {
+        let mut e = Estimator::new(80.0, 0.002);
+        let mut input = resting(Some(MocapPose {
+            position_m: Vec3::new(f32::NAN, 0.0, 0.0),
+            mocap_from_marker: Quat::IDENTITY,
+        }));
+        input.imu.gyro_rad_s = Vec3::splat(f32::INFINITY);
+        input.imu.accel_m_s2 = Vec3::splat(f32::NAN);
+        input.power.battery_v = f32::NAN;
+        e.sense(&input, &gains(), None, 1000.0, 0.0, 0.002);
+        assert!(!e.has_pose);
+        assert!(e.gyro_filtered.is_finite());
+        assert!(e.ahrs.world_from_body.is_finite());
+        assert_eq!(e.battery_v, PowerSample::default().battery_v);
+        // No usable accelerometer sample: no averages.
+        assert_eq!(e.take_means(), None);
+        // A far pose is refused too.
+        input.pose = Some(MocapPose {
+            position_m: Vec3::new(2000.0, 0.0, 0.0),
+            mocap_from_marker: Quat::IDENTITY,
+        });
+        e.sense(&input, &gains(), None, 1000.0, 0.0, 0.002);
+        assert!(!e.has_pose);
+    }
+
+    #[test]
+    fn the_force_inputs_are_averaged_over_the_period() {
+        let mut e = Estimator::new(80.0, 0.002);
+        for thrust in [0.2, 0.4] {
+            e.sense(&resting(None), &gains(), None, 1000.0, thrust, 0.002);
+        }
+        let m = e.take_means().expect("two samples");
+        assert!((m.thrust_world_n.z - 0.3).abs() < 1e-6, "{m:?}");
+        assert!((m.specific_force_world_m_s2.z - GRAVITY_M_S2).abs() < 1e-4);
+        assert_eq!(e.mean_specific_force_world, m.specific_force_world_m_s2);
+        assert_eq!(e.take_means(), None, "the period restarts");
+    }
+}

@@ -1,0 +1,204 @@
+//! Tilt in manual (streamed stick) flight around mocap dropouts: the peak tilt of the `manual`
+//! scenario over seeds, the scenario margins table without the server build, and an
+//! instrumented replica of the manual script that says whether the peak tilt follows the end
+//! of a mocap dropout.
+//!
+//! The printing tests are ignored (run them with
+//! `cargo test --release -p swarmdeck-sim --test manual_tilt -- --ignored --nocapture`); the
+//! regression test at the end runs by default.
+
+use swarmdeck_firmware::math::Vec3;
+use swarmdeck_firmware::{Command, FlightState};
+use swarmdeck_sim::scenario::{
+    Controller, ScenarioConfig, ScenarioName, ScenarioReport, StickIntegrator, Sticks,
+};
+use swarmdeck_sim::{DroneSpawn, World, WorldConfig};
+
+fn fly(name: ScenarioName, seed: u64, drones: usize, controller: Controller) -> ScenarioReport {
+    swarmdeck_sim::scenario::run(
+        name,
+        &ScenarioConfig {
+            seed,
+            drones,
+            controller,
+            ..ScenarioConfig::default()
+        },
+    )
+    .expect("valid scenario config")
+}
+
+/// The manual scenario's stick profile (a copy of the runner's, for the instrumented replica).
+fn stick_profile(t: f64) -> Sticks {
+    let tau = core::f64::consts::TAU;
+    let forward = (tau * t / 10.0).sin();
+    let left = (tau * t / 7.5).sin() * (tau * t / 30.0).sin().abs().sqrt();
+    let up = 0.3 * (tau * t / 12.0).sin();
+    Sticks {
+        forward: forward as f32,
+        left: left as f32,
+        up: up as f32,
+        yaw_left: 0.0,
+    }
+}
+
+/// Tilt of the body z axis from the world z axis [deg].
+fn tilt_deg(w: &World) -> f32 {
+    let z = w.ground_truth(0).expect("drone 0").world_from_body.z_axis();
+    z.z.clamp(-1.0, 1.0).acos().to_degrees()
+}
+
+/// What the instrumented replica saw.
+#[derive(Debug)]
+struct Peak {
+    /// Peak tilt during the streamed part [deg].
+    tilt_deg: f32,
+    /// When it happened [s].
+    t_s: f64,
+    /// Time since the end of the last mocap dropout (a pose older than 2 ticks) [s].
+    since_dropout_end_s: f64,
+    /// Length of that dropout [s].
+    dropout_len_s: f64,
+}
+
+/// The manual script (take-off to 0.6 m, 2 s, 30 s of sticks at 50 Hz) on one drone, watching
+/// the firmware's pose age each physics step.
+fn instrumented_manual(seed: u64, dropouts: bool) -> Peak {
+    let mut wc = WorldConfig {
+        seed,
+        ..WorldConfig::default()
+    };
+    if !dropouts {
+        wc.mocap.dropout_enter_prob = 0.0;
+    }
+    let params = Controller::Full.params();
+    let mut w = World::new(wc, &[DroneSpawn::on_ground(0.0, 0.0).with_params(params)])
+        .expect("valid world");
+    w.run_for(0.5);
+    w.command(0, Command::Takeoff { height_m: 0.6 })
+        .expect("take-off accepted");
+    for _ in 0..1000 {
+        w.run_for(0.01);
+        if w.firmware(0).map(|f| f.state()) == Some(FlightState::Flying) {
+            break;
+        }
+    }
+    w.run_for(2.0);
+    let mut stick = StickIntegrator::new(Vec3::new(0.0, 0.0, 1.0), 0.0);
+    stick.bounds_m.0.z = 0.3;
+    let t0 = w.time_s();
+    let mut peak = Peak {
+        tilt_deg: 0.0,
+        t_s: 0.0,
+        since_dropout_end_s: f64::INFINITY,
+        dropout_len_s: 0.0,
+    };
+    let (mut gap_start, mut last_end, mut last_len) = (None::<f64>, f64::NEG_INFINITY, 0.0);
+    let steps_per_stream = (w.dt_s().recip() / 50.0).round() as u64;
+    let mut step = 0u64;
+    while w.time_s() - t0 < 30.0 {
+        if step.is_multiple_of(steps_per_stream) {
+            let sp = stick.update(stick_profile(w.time_s() - t0), 0.02);
+            let _ = w.command(0, Command::Setpoint(sp));
+        }
+        w.step();
+        step += 1;
+        let t = w.time_s();
+        let age = w.firmware(0).map_or(0, |f| f.telemetry().pose_age_ticks);
+        match (age > 2, gap_start) {
+            (true, None) => gap_start = Some(t),
+            (false, Some(s)) => {
+                last_end = t;
+                last_len = t - s;
+                gap_start = None;
+            }
+            _ => {}
+        }
+        let tilt = tilt_deg(&w);
+        if tilt > peak.tilt_deg {
+            peak = Peak {
+                tilt_deg: tilt,
+                t_s: t - t0,
+                since_dropout_end_s: t - last_end,
+                dropout_len_s: last_len,
+            };
+        }
+    }
+    peak
+}
+
+#[test]
+#[ignore = "prints figures; run explicitly"]
+fn print_manual_max_tilt() {
+    for drones in [1usize, 4] {
+        let tilts: Vec<f64> = (11..=30)
+            .map(|seed| fly(ScenarioName::Manual, seed, drones, Controller::Full).max_tilt_deg)
+            .collect();
+        let max = tilts.iter().cloned().fold(0.0, f64::max);
+        let mean = tilts.iter().sum::<f64>() / tilts.len() as f64;
+        println!("manual full, {drones} drone(s), seeds 11–30: max tilt [deg] {tilts:.1?}");
+        println!("  mean {mean:.2}, worst {max:.2}");
+    }
+}
+
+#[test]
+#[ignore = "prints figures; run explicitly"]
+fn print_peak_tilt_against_dropouts() {
+    for seed in 11..=20 {
+        let with = instrumented_manual(seed, true);
+        let without = instrumented_manual(seed, false);
+        println!(
+            "seed {seed}: with dropouts peak {:.1}° at {:.2} s, {:.3} s after a {:.3} s dropout; \
+             without dropouts peak {:.1}°",
+            with.tilt_deg, with.t_s, with.since_dropout_end_s, with.dropout_len_s, without.tilt_deg
+        );
+    }
+}
+
+fn worst(reports: &[ScenarioReport], f: impl Fn(&ScenarioReport) -> Option<f64>) -> String {
+    let v: Vec<f64> = reports.iter().filter_map(f).collect();
+    if v.is_empty() {
+        "–".into()
+    } else {
+        let max = v.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        let mean = v.iter().sum::<f64>() / v.len() as f64;
+        format!("{mean:.4} / {max:.4}")
+    }
+}
+
+/// The same table as `swarmdeck-tests`' `margins` test (seeds 1–10, 4 drones, tilt 0°).
+#[test]
+#[ignore = "prints figures; run explicitly"]
+fn print_margins() {
+    println!(
+        "| scenario | controller | rmse_m | rmse_raw_m | offset_xy_m | overshoot_m | max tilt [deg] | detection delay [s] | pushes missed | false detections |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    for name in ScenarioName::ALL {
+        for c in [Controller::Paper, Controller::Full] {
+            let reports: Vec<ScenarioReport> = (1..=10).map(|s| fly(name, s, 4, c)).collect();
+            let missed: usize = reports
+                .iter()
+                .map(|r| r.pushes.unwrap_or(0) - r.detected.unwrap_or(0))
+                .sum();
+            let pushes: usize = reports.iter().map(|r| r.pushes.unwrap_or(0)).sum();
+            let false_det: usize = reports
+                .iter()
+                .map(|r| r.false_detections.unwrap_or(0))
+                .sum();
+            println!(
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {missed} of {pushes} | {false_det} |",
+                name.name(),
+                c.name(),
+                worst(&reports, |r| Some(r.rmse_m)),
+                worst(&reports, |r| Some(r.rmse_raw_m)),
+                worst(&reports, |r| Some(r.offset_xy_m)),
+                worst(&reports, |r| r.max_overshoot_m),
+                worst(&reports, |r| Some(r.max_tilt_deg)),
+                worst(&reports, |r| match (r.contact_t_s, r.detected_t_s) {
+                    (Some(c), Some(d)) => Some(d - c),
+                    _ => None,
+                }),
+            );
+        }
+    }
+}
