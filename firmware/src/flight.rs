@@ -313,7 +313,12 @@ impl Firmware {
                 if !self.fire(Trigger::StreamedSetpoint) {
                     return refused;
                 }
-                self.supervisor.leave_collision_reaction();
+                // During a collision reaction the stream goes on under the back-off offset
+                // (the table keeps the state): at 50 Hz it would otherwise end the reaction at
+                // once. When the reaction ends the offset goes, through the setpoint filter.
+                if self.supervisor.state != FlightState::CollisionReaction {
+                    self.supervisor.leave_collision_reaction();
+                }
                 self.setpoints.stream(sp);
                 self.supervisor.stream_fed();
             }
@@ -448,7 +453,8 @@ impl Firmware {
                 let hold = if manual {
                     self.estimator.pose_position_m
                 } else {
-                    self.position.setpoint.value
+                    // Without the collision offset, which the tracking step adds.
+                    self.position.setpoint.value - self.supervisor.collision_offset_m
                 };
                 self.setpoints.source = Source::Hold { position_m: hold };
                 if manual {

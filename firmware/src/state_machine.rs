@@ -58,10 +58,12 @@ pub fn next_state(state: FlightState, trigger: Trigger) -> Option<FlightState> {
         (S::TakingOff | S::Flying | S::CollisionReaction, T::LandCommand | T::SetpointTimeout) => {
             Some(S::Landing)
         }
-        (
-            S::TakingOff | S::Flying | S::CollisionReaction,
-            T::GoToCommand | T::StreamedSetpoint | T::ManualInput,
-        ) => Some(S::Flying),
+        (S::TakingOff | S::Flying | S::CollisionReaction, T::GoToCommand | T::ManualInput) => {
+            Some(S::Flying)
+        }
+        (S::TakingOff | S::Flying, T::StreamedSetpoint) => Some(S::Flying),
+        // The stream (50 Hz) would cancel the reaction at once: it waits for the reaction.
+        (S::CollisionReaction, T::StreamedSetpoint) => Some(S::CollisionReaction),
         (S::Flying, T::CollisionDetected) => Some(S::CollisionReaction),
         (S::Flying, T::ManualThrustZero) => Some(S::Landed),
         (S::CollisionReaction, T::ReactionDone) => Some(S::Flying),
@@ -151,6 +153,25 @@ mod tests {
             s = next_state(s, t).unwrap_or_else(|| panic!("{s:?} refused {t:?}"));
             assert_eq!(s, expect);
         }
+    }
+
+    #[test]
+    fn a_streamed_setpoint_waits_for_the_collision_reaction_and_commands_end_it() {
+        assert_eq!(
+            next_state(S::CollisionReaction, T::StreamedSetpoint),
+            Some(S::CollisionReaction)
+        );
+        for t in [T::GoToCommand, T::ManualInput] {
+            assert_eq!(
+                next_state(S::CollisionReaction, t),
+                Some(S::Flying),
+                "{t:?}"
+            );
+        }
+        assert_eq!(
+            next_state(S::CollisionReaction, T::LandCommand),
+            Some(S::Landing)
+        );
     }
 
     #[test]
