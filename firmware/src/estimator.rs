@@ -173,6 +173,26 @@ impl Estimator {
         self.sum_thrust_world_n = Vec3::ZERO;
     }
 
+    /// What the position measurement filter is fed [m]: the last pose, or, with `predict`, that
+    /// pose extrapolated over its age (at most `max_age_ticks` ticks of `dt_tick_s` [s]) with
+    /// `velocity_m_s` [m/s], the filter's own velocity (its rate state). Through a mocap dropout the
+    /// filter then follows the predicted motion instead of a stalled input, and when poses come
+    /// back the innovation is the prediction error (millimetres), not the distance flown during
+    /// the gap, which the lag compensation would amplify into a tilt spike.
+    pub fn pose_input_m(
+        &self,
+        velocity_m_s: Vec3,
+        predict: bool,
+        max_age_ticks: u32,
+        dt_tick_s: f32,
+    ) -> Vec3 {
+        let age = self.pose_age_ticks.min(max_age_ticks);
+        if !predict || !self.has_pose || age == 0 || !velocity_m_s.is_finite() {
+            return self.pose_position_m;
+        }
+        self.pose_position_m + velocity_m_s * (age as f32 * dt_tick_s)
+    }
+
     /// A pose arrived within the last `timeout_ticks` ticks.
     pub fn pose_fresh(&self, timeout_ticks: u32) -> bool {
         self.has_pose && self.pose_age_ticks <= timeout_ticks
@@ -226,6 +246,41 @@ mod tests {
         assert_eq!(e.pose_age_ticks, 10);
         assert!(e.pose_fresh(10));
         assert!(!e.pose_fresh(9));
+    }
+
+    #[test]
+    fn a_stale_pose_is_extrapolated_with_the_velocity_when_asked() {
+        let mut e = Estimator::new(80.0, 0.002);
+        let v = Vec3::new(1.0, 0.0, 0.0);
+        assert_eq!(
+            e.pose_input_m(v, true, 100, 0.002),
+            Vec3::ZERO,
+            "no pose yet"
+        );
+        let pose = MocapPose {
+            position_m: Vec3::new(1.0, 0.0, 0.5),
+            mocap_from_marker: Quat::IDENTITY,
+        };
+        e.sense(&resting(Some(pose)), &gains(), None, 1000.0, 0.0, 0.002);
+        assert_eq!(
+            e.pose_input_m(v, true, 100, 0.002),
+            pose.position_m,
+            "fresh"
+        );
+        for _ in 0..20 {
+            e.sense(&resting(None), &gains(), None, 1000.0, 0.0, 0.002);
+        }
+        let p = e.pose_input_m(v, true, 100, 0.002);
+        assert!((p.x - 1.04).abs() < 1e-6, "{p:?}");
+        assert_eq!(
+            e.pose_input_m(v, false, 100, 0.002),
+            pose.position_m,
+            "held"
+        );
+        let capped = e.pose_input_m(v, true, 10, 0.002);
+        assert!((capped.x - 1.02).abs() < 1e-6, "{capped:?}");
+        let bad = e.pose_input_m(Vec3::splat(f32::NAN), true, 100, 0.002);
+        assert_eq!(bad, pose.position_m);
     }
 
     #[test]

@@ -563,7 +563,12 @@ impl Firmware {
         if integrate && p.pos_mass_adapt > 0.0 {
             self.position.adapt_mass(p.pos_mass_adapt, &gains, DT_POS_S);
         }
-        let measured = self.estimator.pose_position_m;
+        let measured = self.estimator.pose_input_m(
+            self.position.measurement.rate,
+            p.pos_gap_predict > 0.5,
+            secs_to_ticks(p.pose_timeout_s),
+            DT_ATT_S,
+        );
         let f = self
             .position
             .update(raw + lead, measured, integrate, &gains, DT_POS_S);

@@ -141,6 +141,7 @@ param_table! {
     failsafe_cut_s: "sm.failsafeCut" ["s"] (0.5, 30.0) = 6.0, "Blind descent longest duration before the motors are cut.";
     battery_low_v: "pm.lowV" ["V"] (2.5, 4.2) = 3.2, "Low-battery threshold on the sag-compensated voltage (stock: 3.2 V).";
     battery_r_ohm: "pm.rInt" ["Ω"] (0.0, 1.0) = 0.12, "Battery internal resistance used to compensate sag with the measured current.";
+    pos_gap_predict: "pos.gapPredict" ["-"] (0.0, 1.0) = 0.0, "Feed the measurement filter the last pose extrapolated over its age with the filter rate (through mocap dropouts) instead of the held pose (0 = paper).";
 }
 
 impl Params {
@@ -175,6 +176,9 @@ impl Params {
     /// - a faster, well damped attitude loop (`K_p = 250`, `K_d = 22`, ζ ≈ 0.7);
     /// - compensation of the measurement filter's lag and of the pose latency (the paper's
     ///   manual-flight error was mostly this phase lag);
+    /// - the pose extrapolated over its age with the measurement filter's rate (`pos.gapPredict`),
+    ///   so that a mocap dropout does not stall the filter's input and the lag compensation
+    ///   does not turn the catch-up into a tilt spike when poses return;
     /// - stiffer position gains (`K_p = 5`, `K_d = 5`);
     /// - a first-order motor model (30 ms) in both observers, so that thrust changes during
     ///   manoeuvres are not mistaken for external forces (and collisions);
@@ -193,6 +197,7 @@ impl Params {
             pos_ki_xy: 3.0,
             pos_ki_z: 1.5,
             pos_meas_lead: 1.0,
+            pos_gap_predict: 1.0,
             mocap_latency_s: 0.008,
             land_fdo_z: 15.0,
             motor_tau_s: 0.03,

@@ -202,3 +202,36 @@ fn print_margins() {
         }
     }
 }
+
+/// Seeds whose mocap dropouts gave 23–35° tilt spikes with the held pose (the stick profile
+/// alone needs ~14°): the pose extrapolated through the gap keeps the peak near the profile's.
+#[test]
+fn mocap_dropouts_in_manual_flight_give_no_tilt_spike() {
+    for seed in [14, 16, 18] {
+        let r = fly(ScenarioName::Manual, seed, 1, Controller::Full);
+        assert!(
+            r.max_tilt_deg < 20.0,
+            "seed {seed}: max tilt {:.1}°",
+            r.max_tilt_deg
+        );
+    }
+    // The paper's law keeps the held pose: the spike is still there, so the test can fail.
+    let mut params = Controller::Full.params();
+    params.pos_gap_predict = 0.0;
+    let held = swarmdeck_sim::scenario::run(
+        ScenarioName::Manual,
+        &ScenarioConfig {
+            seed: 18,
+            drones: 1,
+            controller: Controller::Full,
+            params: Some(params),
+            ..ScenarioConfig::default()
+        },
+    )
+    .expect("valid scenario config");
+    assert!(
+        held.max_tilt_deg > 25.0,
+        "held pose: {:.1}°",
+        held.max_tilt_deg
+    );
+}
