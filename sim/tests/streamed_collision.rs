@@ -26,13 +26,18 @@ fn airborne() -> World {
     w
 }
 
+/// Events with their time [s].
+type Events = Vec<(f64, EventKind)>;
+/// The state and the true position [m] after each streamed setpoint.
+type Trace = Vec<(FlightState, Vec3)>;
+
 fn state(w: &World) -> FlightState {
     w.firmware(0).expect("drone 0").state()
 }
 
 /// Streams a hover setpoint at 50 Hz for `secs` [s]; returns the events and, for every
 /// streamed setpoint, the state and the true position after it.
-fn stream(w: &mut World, secs: f64) -> (Vec<(f64, EventKind)>, Vec<(FlightState, Vec3)>) {
+fn stream(w: &mut World, secs: f64) -> (Events, Trace) {
     let mut events = Vec::new();
     let mut trace = Vec::new();
     for _ in 0..(secs * 50.0).round() as usize {
