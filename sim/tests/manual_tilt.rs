@@ -68,7 +68,7 @@ fn instrumented_manual(seed: u64, dropouts: bool) -> Peak {
         ..WorldConfig::default()
     };
     if !dropouts {
-        wc.mocap.dropout_enter_prob = 0.0;
+        wc.mocap.dropout_rate_hz = 0.0;
     }
     let params = Controller::Full.params();
     let mut w = World::new(wc, &[DroneSpawn::on_ground(0.0, 0.0).with_params(params)])
