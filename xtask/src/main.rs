@@ -7,6 +7,8 @@
 //! - `cargo xtask bench-web`: frame times of the console at 10, 100 and 1000 drones in headless
 //!   Chromium, and the gzipped WASM size.
 //! - `cargo xtask bench-peers [OUT]`: our simulator's throughput side by side with peer simulators.
+//! - `cargo xtask robustness [-- ARGS]`: the robustness matrix (`swarmdeck robustness`), written
+//!   into BENCHMARKS.md between its markers.
 //!
 //! Only std and anyhow: this crate must build before anything else works.
 
@@ -52,6 +54,10 @@ commands:
   bench-peers [OUT]  build release, then run ../shared/bench/peers/bench_peers.sh with our
                      simulator in the same run (OUT defaults to out/bench-peers.jsonl;
                      SETS, PEERS, OURS_NS etc. are passed through to the script)
+  robustness [-- ARGS]
+                     build release, fly every scenario under every perturbation of the
+                     robustness matrix (`swarmdeck robustness ARGS`), and write its table into
+                     BENCHMARKS.md between the robustness markers
 ";
 
 fn main() -> ExitCode {
@@ -82,6 +88,7 @@ fn real_main() -> Result<()> {
         Some("build-web") => build_web().map(|_| ()),
         Some("bench-web") => bench_web(),
         Some("bench-peers") => bench_peers(&rest),
+        Some("robustness") => robustness(&rest),
         Some("help" | "-h" | "--help") => {
             print!("{USAGE}");
             Ok(())
@@ -585,6 +592,57 @@ fn build_server_release() -> Result<PathBuf> {
 }
 
 // ---------------------------------------------------------------------------------------------
+// robustness
+// ---------------------------------------------------------------------------------------------
+
+/// The line before the robustness table in BENCHMARKS.md.
+const ROBUSTNESS_BEGIN: &str = "<!-- robustness:begin (cargo xtask robustness writes below) -->";
+/// The line after it.
+const ROBUSTNESS_END: &str = "<!-- robustness:end -->";
+
+/// Flies the robustness matrix and writes its markdown into BENCHMARKS.md.
+fn robustness(args: &[OsString]) -> Result<()> {
+    let binary = build_server_release()?;
+    let args: Vec<&OsString> = args.iter().skip_while(|a| *a == "--").collect();
+    eprintln!("==> swarmdeck robustness (a few minutes)");
+    let out = Command::new(&binary)
+        .arg("robustness")
+        .args(args)
+        .stderr(Stdio::inherit())
+        .output()
+        .with_context(|| format!("running {}", binary.display()))?;
+    if !out.status.success() {
+        bail!("swarmdeck robustness failed ({})", out.status);
+    }
+    let table = String::from_utf8(out.stdout).context("the table is not UTF-8")?;
+    let path = workspace_root().join("BENCHMARKS.md");
+    let text =
+        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let updated = splice_between(&text, ROBUSTNESS_BEGIN, ROBUSTNESS_END, &table)?;
+    std::fs::write(&path, updated).with_context(|| format!("writing {}", path.display()))?;
+    eprintln!("==> wrote the robustness matrix into {}", path.display());
+    Ok(())
+}
+
+/// `text` with everything between the `begin` and `end` lines replaced by `body`.
+fn splice_between(text: &str, begin: &str, end: &str, body: &str) -> Result<String> {
+    let Some(b) = text.find(begin) else {
+        bail!("BENCHMARKS.md has no line `{begin}`");
+    };
+    let after_begin = b + begin.len();
+    let Some(e) = text[after_begin..].find(end) else {
+        bail!("BENCHMARKS.md has no line `{end}` after `{begin}`");
+    };
+    let e = after_begin + e;
+    Ok(format!(
+        "{}\n\n{}\n{}",
+        &text[..after_begin],
+        body.trim_end(),
+        &text[e..]
+    ))
+}
+
+// ---------------------------------------------------------------------------------------------
 // bench-peers
 // ---------------------------------------------------------------------------------------------
 
@@ -722,6 +780,17 @@ mod tests {
         names.sort_unstable();
         names.dedup();
         assert_eq!(names.len(), steps.len());
+    }
+
+    #[test]
+    fn the_robustness_table_replaces_only_what_is_between_its_markers() {
+        let text = format!("a\n{ROBUSTNESS_BEGIN}\nold\n{ROBUSTNESS_END}\nb\n");
+        let out = splice_between(&text, ROBUSTNESS_BEGIN, ROBUSTNESS_END, "new\n").unwrap();
+        assert_eq!(
+            out,
+            format!("a\n{ROBUSTNESS_BEGIN}\n\nnew\n{ROBUSTNESS_END}\nb\n")
+        );
+        assert!(splice_between("no markers", ROBUSTNESS_BEGIN, ROBUSTNESS_END, "x").is_err());
     }
 
     #[test]
