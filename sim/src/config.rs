@@ -200,7 +200,13 @@ impl PlantConfig {
     }
 }
 
-/// IMU noise, bias, vibration and delay (BMI088 on a CF2.1).
+/// Longest IMU delay [s]: [`IMU_HISTORY_TICKS`]` − 1` firmware ticks.
+pub const MAX_IMU_DELAY_S: f32 = (IMU_HISTORY_TICKS - 1) as f32 / FIRMWARE_HZ as f32;
+/// IMU samples kept per drone for the delay (a power of two).
+pub const IMU_HISTORY_TICKS: usize = 16;
+
+/// IMU noise, bias, vibration and delay (BMI088 on a CF2.1). The defaults and their sources:
+/// `docs/simulated-sensors.md` and the sensors block of [`crate::constants`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ImuConfig {
     /// Gyro white noise per sample, σ [rad/s].
@@ -208,31 +214,46 @@ pub struct ImuConfig {
     /// Largest constant gyro bias per axis at start (uniform in ±this) [rad/s].
     pub gyro_bias_max_rad_s: f32,
     /// Gyro bias random walk: after `t` seconds each axis has drifted by σ = this·√t
-    /// [rad/s per √s, i.e. rad/s^1.5].
+    /// [rad/s per √s, i.e. rad/s^1.5]; a normal step of σ `this·√(1/500 s)` per firmware tick.
     pub gyro_bias_walk_rad_s2: f32,
     /// Accelerometer white noise per sample, σ [m/s²].
     pub accel_noise_m_s2: f32,
     /// Largest constant accelerometer bias per axis [m/s²].
     pub accel_bias_max_m_s2: f32,
-    /// Accelerometer vibration amplitude at hover rotor speed [m/s²], at the rotor frequencies,
-    /// growing with the square of the rotor speed.
+    /// Accelerometer vibration per motor at hover rotor speed, amplitude as the firmware reads
+    /// it [m/s²]. Motor `i` adds a sinusoid at its rotor frequency `ω_i` of amplitude
+    /// `this·(ω_i/ω_hover)²` along body z and [`VIBRATION_XY_SHARE`] of that rotating in the
+    /// rotor plane, sampled at the 500 Hz tick (so it aliases as a real 500 Hz read-out does);
+    /// `ω_hover`: [`hover_rotor_speed_rad_s`]. Each motor starts at a random phase.
     pub vibration_m_s2: f32,
-    /// Delay of the IMU samples the firmware reads [s] (filtering and bus latency).
+    /// Delay of the IMU samples the firmware reads [s] (the sensor's filters and read-out),
+    /// rounded to whole firmware ticks, at most [`MAX_IMU_DELAY_S`]. The firmware's tick at
+    /// `t` reads the sample taken at `t − round(delay·500 Hz)/500 Hz`.
     pub delay_s: f32,
 }
 
 impl Default for ImuConfig {
     fn default() -> Self {
         Self {
-            gyro_noise_rad_s: 0.01,
+            gyro_noise_rad_s: GYRO_NOISE_RAD_S,
             gyro_bias_max_rad_s: 0.01,
-            gyro_bias_walk_rad_s2: 0.0,
-            accel_noise_m_s2: 0.15,
+            gyro_bias_walk_rad_s2: GYRO_BIAS_WALK_RAD_S2,
+            accel_noise_m_s2: ACCEL_NOISE_M_S2,
             accel_bias_max_m_s2: 0.05,
-            vibration_m_s2: 0.0,
-            delay_s: 0.0,
+            vibration_m_s2: VIBRATION_M_S2,
+            delay_s: IMU_DELAY_S,
         }
     }
+}
+
+/// Rotor speed of each motor of a nominal 0.033 kg drone in hover [rad/s]: Förster's thrust fit
+/// solved for a quarter of the weight, then his speed fit (≈ 2090 rad/s, a 332 Hz rotor
+/// frequency). The reference speed of [`ImuConfig::vibration_m_s2`].
+pub fn hover_rotor_speed_rad_s() -> f32 {
+    let t = 0.033 * GRAVITY_M_S2 / 4.0;
+    let (a, b, c) = (THRUST_FIT_A, THRUST_FIT_B, THRUST_FIT_C - t);
+    let pwm = (-b + (b * b - 4.0 * a * c).sqrt()) / (2.0 * a);
+    SPEED_FIT_A * pwm + SPEED_FIT_B
 }
 
 impl ImuConfig {
@@ -250,7 +271,18 @@ impl ImuConfig {
     }
 }
 
-/// Motion-capture model.
+/// Motion-capture model. The defaults and their sources: `docs/simulated-sensors.md` and the
+/// sensors block of [`crate::constants`].
+///
+/// Each frame, in this order: lost if the drone is in an occlusion burst (while tracked, each
+/// frame starts a burst with chance `1 − exp(−dropout_rate_hz/rate_hz)`, so bursts start at
+/// `dropout_rate_hz` per second of tracked time; a burst's length in frames is geometric on
+/// 1, 2, … with mean `max(1, dropout_mean_s·rate_hz)`, the frame that starts it included);
+/// noise; an outlier with chance `1 − exp(−outlier_rate_hz/rate_hz)` (position off by
+/// `outlier_m` in a uniformly random direction, one frame); then the radio
+/// ([`WorldConfig::radio`]): lost with chance `radio.loss`. The rest arrive on the first
+/// firmware tick at or after `sample time + latency_s + U(0, jitter_s) + radio.latency_s`, and
+/// never before the frame sampled before them.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MocapConfig {
     /// Frame rate [Hz]; must divide the physics rate (Vicon in the paper: 250 Hz).
@@ -283,14 +315,14 @@ impl Default for MocapConfig {
     fn default() -> Self {
         Self {
             rate_hz: 250,
-            latency_s: 0.008,
-            jitter_s: 0.0,
+            latency_s: MOCAP_LATENCY_S,
+            jitter_s: MOCAP_JITTER_S,
             position_noise_m: 0.0005,
             orientation_noise_rad: 0.1f32.to_radians(),
-            dropout_rate_hz: 2.5,
-            dropout_mean_s: 0.012,
-            outlier_rate_hz: 0.0,
-            outlier_m: 0.0,
+            dropout_rate_hz: MOCAP_DROPOUT_RATE_HZ,
+            dropout_mean_s: MOCAP_DROPOUT_MEAN_S,
+            outlier_rate_hz: MOCAP_OUTLIER_RATE_HZ,
+            outlier_m: MOCAP_OUTLIER_M,
             tilt_deg: 0.0,
             tilt_axis: Vec3::X,
         }
@@ -349,13 +381,35 @@ impl Default for EnvConfig {
 
 /// The radio between the ground station and the drones, as the world's pose stream and the
 /// scenarios' commands see it (the server's own traffic goes through [`crate::radio::SimRadio`]).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+/// Poses are broadcast unacknowledged: each pose frame is lost with chance `loss`, the rest
+/// arrive `latency_s` later (on top of the mocap's latency and jitter), with
+/// [`crate::MocapLink::Direct`] and [`crate::MocapLink::Crtp`] alike.
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LinkConfig {
     /// Chance that one transmission is lost, 0..1 [-] (poses are broadcasts: lost; commands are
     /// acknowledged: retried).
     pub loss: f32,
-    /// One-way latency of a packet [s].
+    /// One-way latency of a packet [s], at most 0.1 s.
     pub latency_s: f32,
+}
+
+impl Default for LinkConfig {
+    fn default() -> Self {
+        Self {
+            loss: RADIO_LOSS,
+            latency_s: RADIO_LATENCY_S,
+        }
+    }
+}
+
+impl LinkConfig {
+    /// A perfect link: nothing lost, no latency.
+    pub fn ideal() -> Self {
+        Self {
+            loss: 0.0,
+            latency_s: 0.0,
+        }
+    }
 }
 
 /// Battery and power-sensor model.
@@ -469,7 +523,7 @@ impl WorldConfig {
                 wind_m_s: Vec3::ZERO,
                 ..EnvConfig::default()
             },
-            radio: LinkConfig::default(),
+            radio: LinkConfig::ideal(),
             ..Self::default()
         }
     }
@@ -526,7 +580,7 @@ impl WorldConfig {
         check("imu.accel_noise_m_s2", i.accel_noise_m_s2, 0.0, 100.0)?;
         check("imu.accel_bias_max_m_s2", i.accel_bias_max_m_s2, 0.0, 100.0)?;
         check("imu.vibration_m_s2", i.vibration_m_s2, 0.0, 100.0)?;
-        check("imu.delay_s", i.delay_s, 0.0, 0.05)?;
+        check("imu.delay_s", i.delay_s, 0.0, MAX_IMU_DELAY_S)?;
         let e = &self.env;
         check_vec("env.wind_m_s", e.wind_m_s, 20.0)?;
         check("env.gust_m_s", e.gust_m_s, 0.0, 10.0)?;

@@ -143,6 +143,109 @@ pub const GYRO_RANGE_RAD_S: f32 = 2000.0 * core::f32::consts::PI / 180.0;
 /// BMI088 accelerometer range, ±24 g [m/s²] (crazyflie-firmware `sensors_bmi088_bmp3xx.c`).
 pub const ACCEL_RANGE_M_S2: f32 = 24.0 * GRAVITY_M_S2;
 
+// ----- Sensors: defaults of `ImuConfig`, `MocapConfig` and `LinkConfig` (docs/simulated-sensors.md).
+
+/// BMI088 gyro noise density [(rad/s)/√Hz]: 0.014 °/s/√Hz (Bosch BMI088 datasheet
+/// BST-BMI088-DS001, gyroscope "output noise density").
+pub const GYRO_NOISE_DENSITY_RAD_S_RTHZ: f32 = 0.014 * core::f32::consts::PI / 180.0;
+
+/// Bandwidth of the BMI088 gyro's on-chip filter as the stock firmware configures it [Hz]
+/// (`BMI088_GYRO_BW_116_ODR_1000_HZ` in crazyflie-firmware `sensors_bmi088_bmp3xx.c`). The
+/// firmware reads the chip's output, so its noise is spread over this band.
+pub const GYRO_BANDWIDTH_HZ: f32 = 116.0;
+
+/// Gyro white noise per sample the firmware reads, σ [rad/s]: density · √bandwidth
+/// (0.014 °/s/√Hz · √116 Hz = 0.15 °/s = 2.6·10⁻³ rad/s). Swarmdeck's firmware low-passes the
+/// gyro itself (`ahrs.gyroLpf`, 80 Hz), so no software filter of the stock firmware is
+/// applied here.
+pub const GYRO_NOISE_RAD_S: f32 = 2.63e-3;
+
+/// BMI088 accelerometer noise density [(m/s²)/√Hz]: 175 µg/√Hz, the middle of the
+/// 160–190 µg/√Hz that datasheet revisions and distributors quote for the BMI088 (Bosch BMI088
+/// datasheet BST-BMI088-DS001, accelerometer "output noise density"; the exact figure depends
+/// on the range and revision).
+pub const ACCEL_NOISE_DENSITY_M_S2_RTHZ: f32 = 175e-6 * GRAVITY_M_S2;
+
+/// Bandwidth of the BMI088 accelerometer's on-chip filter at the stock setting [Hz]: ODR
+/// 1600 Hz with OSR4 (`BMI088_ACCEL_ODR_1600_HZ`, `BMI088_ACCEL_BW_OSR4` in crazyflie-firmware
+/// `sensors_bmi088_bmp3xx.c`), 145 Hz in the BMI088 datasheet's filter table.
+pub const ACCEL_BANDWIDTH_HZ: f32 = 145.0;
+
+/// Accelerometer white noise per sample the firmware reads, σ [m/s²]: density · √bandwidth
+/// (175 µg/√Hz · √145 Hz = 2.1 mg = 0.021 m/s²).
+pub const ACCEL_NOISE_M_S2: f32 = 0.0207;
+
+/// Gyro bias random walk [rad/s per √s]: the bias of each axis drifts with σ = this · √t.
+///
+/// The BMI088's in-run bias stability (≈ 2 °/h in the datasheet, 10⁻⁵ rad/s) is negligible in
+/// a flight; what moves the bias on a Crazyflie is temperature: the datasheet's offset
+/// temperature coefficient (TCO, ±0.015 °/s/K) over the few kelvin the board warms in the first
+/// minutes of a flight gives ≈ 0.05–0.08 °/s (≈ 1.3·10⁻³ rad/s) in ≈ 3–5 min. A walk of 10⁻⁴
+/// rad/s^1.5 reaches that σ in ≈ 170 s. An assumption built on the datasheet's TCO, not a
+/// measurement of drift on a Crazyflie.
+pub const GYRO_BIAS_WALK_RAD_S2: f32 = 1e-4;
+
+/// Accelerometer vibration at hover rotor speed, amplitude per motor as the firmware reads it
+/// (after the sensor's own filter) [m/s²]. **An assumption**: no published measurement of
+/// in-flight accelerometer vibration of a CF2.x with stock propellers was found. Forum reports
+/// for larger quadrotors give ±3–8 m/s² before damping at the rotor frequency and its blade
+/// harmonic; the BMI088 is built to reject vibration above a few hundred Hz (datasheet) and its
+/// 145 Hz filter attenuates the ≈ 330 Hz rotor frequency of a hovering Crazyflie; 0.5 m/s²
+/// per motor (up to 2 m/s² when all four add in phase, ≈ 0.2 g) is used.
+pub const VIBRATION_M_S2: f32 = 0.5;
+
+/// Share of a motor's vibration amplitude in the rotor plane (rotating with the rotor, as a
+/// rotor imbalance's force does) against the amplitude along body z (frame flex) [-]. An
+/// assumption: most vibration of a flat PCB frame shows along z.
+pub const VIBRATION_XY_SHARE: f32 = 0.3;
+
+/// Delay of the IMU samples the firmware reads [s]: one 500 Hz tick.
+///
+/// The BMI088's own filters (gyro 116 Hz, accel 145 Hz, read as second-order low-passes:
+/// group delay `√2/(2π f_c)` = 1.9 and 1.6 ms) plus the read-out make ≈ 2 ms. The stock
+/// firmware adds its software low-passes (2-pole Butterworth, gyro 80 Hz: 2.8 ms, accel 30 Hz:
+/// 7.5 ms, crazyflie-firmware `sensors_bmi088_bmp3xx.c`); Swarmdeck's firmware filters the gyro
+/// itself, so they are not part of this delay. Rounded to whole ticks.
+pub const IMU_DELAY_S: f32 = 0.002;
+
+/// Mocap latency from exposure to the ground station handing the pose to the radio [s].
+///
+/// OptiTrack publishes the camera latency of a PrimeX 41 as 4.17 ms at 240 Hz (docs.optitrack.com
+/// "Latency Measurements"); solving, streaming and the ground station's own processing add
+/// ≈ 1–2 ms; Qualisys reports 6–7 ms end to end for a 200 Hz system measured at ETH Zürich
+/// (qualisys.com, "Real-time latency tests … ETH Zurich"). The paper's Vicon ran at 250 Hz.
+pub const MOCAP_LATENCY_S: f32 = 0.006;
+
+/// Mocap latency jitter: extra latency per frame, uniform in `[0, this]` [s]. An assumption:
+/// the 6–7 ms spread of the Qualisys measurement plus the ground station's scheduling (a
+/// non-real-time OS).
+pub const MOCAP_JITTER_S: f32 = 0.002;
+
+/// Occlusion bursts start this often per second of tracked time [1/s]. An assumption for a
+/// small indoor volume (a dozen cameras over a few metres, a 4-marker deck): a short occlusion
+/// every couple of seconds, more near the floor and the volume's edges.
+pub const MOCAP_DROPOUT_RATE_HZ: f32 = 0.5;
+
+/// Mean length of an occlusion burst [s] (5 frames at 250 Hz). An assumption.
+pub const MOCAP_DROPOUT_MEAN_S: f32 = 0.02;
+
+/// Outlier frames (a marker swapped or a reflection taken for one) per second [1/s]. An
+/// assumption: rare with a well-masked volume.
+pub const MOCAP_OUTLIER_RATE_HZ: f32 = 0.05;
+
+/// Position error of an outlier frame [m] (about one marker spacing on a Crazyflie marker deck).
+/// An assumption.
+pub const MOCAP_OUTLIER_M: f32 = 0.03;
+
+/// Pose radio latency [s]: a Crazyradio PA packet at 2 Mbit/s takes ≈ 1 ms on air with its
+/// USB transfer; the mission server's scheduler measured 2–3 ms median from capture to the
+/// drone for 10 drones (BENCHMARKS.md, "Radio scheduler").
+pub const RADIO_LATENCY_S: f32 = 0.002;
+
+/// Chance that one broadcast pose packet is lost [-]. An assumption for a clean indoor channel
+/// (the loss BENCHMARKS.md's radio-scheduler bench uses; broadcasts are not retried).
+pub const RADIO_LOSS: f32 = 0.02;
+
 /// Numerical guard on the body rate [rad/s]. No aerodynamic rotational damping is modelled, so
 /// garbage motor commands could spin the body without bound; a real Crazyflie stays far below
 /// this (its gyro saturates at 35 rad/s).

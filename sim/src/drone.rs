@@ -7,17 +7,18 @@
 //! next tick), then forces from the state at `s·dt` and integration to `(s+1)·dt`.
 
 use crate::battery::Battery;
-use crate::config::{DroneSpawn, MOCAP_QUEUE_CAPACITY, WorldConfig};
+use crate::config::{DroneSpawn, WorldConfig};
 use crate::constants::*;
 use crate::motor::{body_torque_nm, lag_step, rotor_speed_rad_s, thrust_from_pwm_n};
-use crate::noise::Ziggurat;
+use crate::noise::{Ziggurat, normals6};
+use crate::sensors::{ImuState, MocapState, SensorEnv};
 use crate::{BoxObstacle, MassModel};
 use rand::Rng;
 use rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use swarmdeck_firmware::crtp::CrtpDrone;
 use swarmdeck_firmware::math::{Quat, Vec3};
-use swarmdeck_firmware::{Event, ImuSample, MocapPose, PowerSample, TickInput};
+use swarmdeck_firmware::{Event, MocapPose, PowerSample, TickInput};
 use swarmdeck_protocol::Uplink;
 use swarmdeck_protocol::localization::Localization;
 
@@ -32,15 +33,10 @@ pub(crate) struct Env {
     pub electronics_a: f32,
     pub inv_capacity_as: f32,
     pub inv_inertia: Vec3,
-    pub gyro_noise: f32,
-    pub accel_noise: f32,
     pub voltage_noise: f32,
     pub current_noise: f32,
-    pub mocap_pos_noise: f32,
-    pub mocap_rot_noise: f32,
-    pub mocap_latency_steps: u64,
-    pub dropout_enter: f32,
-    pub dropout_exit: f32,
+    /// IMU, mocap and pose-radio constants.
+    pub sensors: SensorEnv,
     pub mocap_from_world: Quat,
     pub mocap_tilted: bool,
     pub aero_drag: bool,
@@ -55,11 +51,6 @@ pub(crate) struct Env {
 impl Env {
     pub fn new(c: &WorldConfig) -> Self {
         let dt = 1.0 / c.physics_hz as f32;
-        let steps_per_s = f64::from(c.physics_hz);
-        // A pose sampled at step s arrives on the first tick at or after s + latency.
-        let latency_steps = (f64::from(c.mocap.latency_s) * steps_per_s - 1e-6)
-            .ceil()
-            .max(0.0) as u64;
         let axis = c.mocap.tilt_axis.try_normalize().unwrap_or(Vec3::X);
         Self {
             dt_s: dt,
@@ -78,15 +69,9 @@ impl Env {
                 1.0 / INERTIA_KG_M2.y,
                 1.0 / INERTIA_KG_M2.z,
             ),
-            gyro_noise: c.imu.gyro_noise_rad_s,
-            accel_noise: c.imu.accel_noise_m_s2,
             voltage_noise: c.battery.voltage_noise_v,
             current_noise: c.battery.current_noise_a,
-            mocap_pos_noise: c.mocap.position_noise_m,
-            mocap_rot_noise: c.mocap.orientation_noise_rad,
-            mocap_latency_steps: latency_steps,
-            dropout_enter: (c.mocap.dropout_rate_hz / c.mocap.rate_hz as f32).min(1.0),
-            dropout_exit: 1.0 / (c.mocap.dropout_mean_s * c.mocap.rate_hz as f32).max(1.0),
+            sensors: SensorEnv::new(c),
             mocap_from_world: Quat::from_axis_angle(axis, c.mocap.tilt_deg.to_radians()),
             mocap_tilted: c.mocap.tilt_deg != 0.0,
             aero_drag: c.env.rotor_drag,
@@ -108,20 +93,6 @@ pub(crate) struct StepPlan {
     /// Bit `k` set: a mocap frame is sampled at step `s0 + k`.
     pub mocap_mask: u64,
 }
-
-#[derive(Clone, Copy, Debug)]
-struct MocapSlot {
-    deliver_step: u64,
-    pose: MocapPose,
-}
-
-const EMPTY_SLOT: MocapSlot = MocapSlot {
-    deliver_step: 0,
-    pose: MocapPose {
-        position_m: Vec3::ZERO,
-        mocap_from_marker: Quat::IDENTITY,
-    },
-};
 
 /// A scheduled push, in steps.
 #[derive(Clone, Copy, Debug)]
@@ -179,14 +150,12 @@ pub(crate) struct Drone {
     near_box: bool,
     pub pushes: Vec<PushProfile>,
     rng: Xoshiro256PlusPlus,
-    gyro_bias: Vec3,
-    accel_bias: Vec3,
     body_from_marker: Quat,
     marker_is_body: bool,
-    mocap_queue: [MocapSlot; MOCAP_QUEUE_CAPACITY],
-    mocap_head: u8,
-    mocap_len: u8,
-    in_dropout: bool,
+    /// IMU biases, rotor phases, delay line.
+    imu: ImuState,
+    /// Mocap frames in flight and the occlusion burst.
+    mocap: MocapState,
     /// The firmware and its CRTP services.
     pub crtp: CrtpDrone,
     /// Mocap poses refused by the firmware's CRTP side (mocap over CRTP only).
@@ -225,28 +194,6 @@ fn draw(rng: &mut Xoshiro256PlusPlus, d: crate::Draw) -> f32 {
         crate::Draw::Fixed(v) => v,
         crate::Draw::Uniform { min, max } if max > min => rng.random_range(min..=max),
         crate::Draw::Uniform { min, .. } => min,
-    }
-}
-
-#[inline]
-fn uniform_sym(rng: &mut Xoshiro256PlusPlus, half_width: f32) -> f32 {
-    if half_width > 0.0 {
-        rng.random_range(-half_width..=half_width)
-    } else {
-        0.0
-    }
-}
-
-/// Two noise vectors, σ `s1` and `s2` (no draw when both are 0).
-#[inline(always)]
-fn normals6(rng: &mut Xoshiro256PlusPlus, zig: &Ziggurat, s1: f32, s2: f32) -> (Vec3, Vec3) {
-    if s1 > 0.0 || s2 > 0.0 {
-        let (a, b) = zig.pair(rng);
-        let (c, d) = zig.pair(rng);
-        let (e, f) = zig.pair(rng);
-        (Vec3::new(a, b, c) * s1, Vec3::new(d, e, f) * s2)
-    } else {
-        (Vec3::ZERO, Vec3::ZERO)
     }
 }
 
@@ -311,11 +258,6 @@ fn guard_norm(v: Vec3, limit: f32) -> Vec3 {
     }
 }
 
-#[inline]
-fn clamp3(v: Vec3, limit: f32) -> Vec3 {
-    v.finite_or_zero().clamp_abs(Vec3::splat(limit))
-}
-
 impl Drone {
     pub fn new(config: &WorldConfig, spawn: &DroneSpawn, index: usize) -> Self {
         let mut rng = drone_rng(config.seed, index);
@@ -330,18 +272,8 @@ impl Drone {
             }
         };
         let thrust_gain = config.plant.thrust_scale.map(|d| draw(&mut rng, d));
-        let gb = config.imu.gyro_bias_max_rad_s;
-        let gyro_bias = Vec3::new(
-            uniform_sym(&mut rng, gb),
-            uniform_sym(&mut rng, gb),
-            uniform_sym(&mut rng, gb),
-        );
-        let ab = config.imu.accel_bias_max_m_s2;
-        let accel_bias = Vec3::new(
-            uniform_sym(&mut rng, ab),
-            uniform_sym(&mut rng, ab),
-            uniform_sym(&mut rng, ab),
-        );
+        // Sensor draws (constant IMU biases, rotor phases), after the plant's.
+        let imu = ImuState::new(config, &mut rng);
         let wn = CONTACT_OMEGA_N_RAD_S;
         let b = &config.battery;
         Self {
@@ -379,14 +311,10 @@ impl Drone {
             near_box: !config.boxes.is_empty(),
             pushes: Vec::new(),
             rng,
-            gyro_bias,
-            accel_bias,
             body_from_marker: spawn.body_from_marker.normalize_or_identity(),
             marker_is_body: spawn.body_from_marker.normalize_or_identity() == Quat::IDENTITY,
-            mocap_queue: [EMPTY_SLOT; MOCAP_QUEUE_CAPACITY],
-            mocap_head: 0,
-            mocap_len: 0,
-            in_dropout: false,
+            imu,
+            mocap: MocapState::new(),
             // The radio id (packed poses) is the index's low byte.
             crtp: CrtpDrone::new(spawn.params, index as u8),
             mocap_refused: 0,
@@ -424,17 +352,11 @@ impl Drone {
         if self.mocap_occluded {
             return;
         }
-        // Gilbert–Elliott occlusion: two states, a frame is lost while in the bad state.
-        if self.in_dropout || env.dropout_enter > 0.0 {
-            let u: f32 = self.rng.random();
-            self.in_dropout = if self.in_dropout {
-                u >= env.dropout_exit
-            } else {
-                u < env.dropout_enter
-            };
-            if self.in_dropout {
-                return;
-            }
+        // Occlusion bursts (and, drawn with them, whether this frame is an outlier).
+        let se = &env.sensors;
+        let (occluded, outlier) = self.mocap.occluded_or_outlier(se, &mut self.rng);
+        if occluded {
+            return;
         }
         // Identity marker rotation and zero tilt are skipped: bit-identical (rotating by the
         // identity quaternion is exact) and cheaper.
@@ -454,29 +376,26 @@ impl Drone {
         let (dp, dtheta) = normals6(
             &mut self.rng,
             &env.zig,
-            env.mocap_pos_noise,
-            env.mocap_rot_noise,
+            se.mocap_pos_noise,
+            se.mocap_rot_noise,
         );
         position_m += dp;
-        if env.mocap_rot_noise > 0.0 {
+        if se.mocap_rot_noise > 0.0 {
             mocap_from_marker = integrate_attitude(mocap_from_marker, dtheta, 1.0);
         }
-        let slot = MocapSlot {
-            deliver_step: step + env.mocap_latency_steps,
-            pose: MocapPose {
+        if outlier {
+            position_m += MocapState::outlier_offset(se, &mut self.rng, &env.zig);
+        }
+        // The ground station broadcasts it: the radio may lose it, or delays it.
+        self.mocap.send(
+            se,
+            &mut self.rng,
+            step,
+            MocapPose {
                 position_m,
                 mocap_from_marker,
             },
-        };
-        let cap = MOCAP_QUEUE_CAPACITY as u8;
-        if self.mocap_len == cap {
-            // Cannot happen with a validated latency; drop the oldest rather than fail.
-            self.mocap_head = (self.mocap_head + 1) % cap;
-            self.mocap_len -= 1;
-        }
-        let tail = (self.mocap_head + self.mocap_len) % cap;
-        self.mocap_queue[usize::from(tail)] = slot;
-        self.mocap_len += 1;
+        );
     }
 
     /// The ground station's part: one mocap pose as an ext-pose packet, in bytes, to the
@@ -496,38 +415,31 @@ impl Drone {
     }
 
     fn firmware_tick(&mut self, env: &Env, step: u64) {
-        let cap = MOCAP_QUEUE_CAPACITY as u8;
         let mut pose = None;
-        while self.mocap_len > 0 {
-            let slot = self.mocap_queue[usize::from(self.mocap_head)];
-            if slot.deliver_step > step {
-                break;
-            }
+        while let Some(p) = self.mocap.pop_due(step) {
             if env.mocap_over_crtp {
-                self.send_pose_over_crtp(slot.pose);
+                self.send_pose_over_crtp(p);
             } else {
-                pose = Some(slot.pose);
+                pose = Some(p);
             }
-            self.mocap_head = (self.mocap_head + 1) % cap;
-            self.mocap_len -= 1;
         }
         let q = self.world_from_body;
-        let (gyro_noise, accel_noise) =
-            normals6(&mut self.rng, &env.zig, env.gyro_noise, env.accel_noise);
-        let gyro = self.omega + self.gyro_bias + gyro_noise;
         let specific_force =
             (Vec3::Z * self.thrust_total_n + q.inverse_rotate(self.f_other_w)) * self.inv_mass;
-        let accel = specific_force + self.accel_bias + accel_noise;
+        let imu = self.imu.sample(
+            &env.sensors,
+            &mut self.rng,
+            &env.zig,
+            self.omega,
+            specific_force,
+            &self.motor_state,
+        );
         let (v_noise, i_noise) = normals2(
             &mut self.rng,
             &env.zig,
             env.voltage_noise,
             env.current_noise,
         );
-        let imu = ImuSample {
-            gyro_rad_s: clamp3(gyro, GYRO_RANGE_RAD_S),
-            accel_m_s2: clamp3(accel, ACCEL_RANGE_M_S2),
-        };
         let power = PowerSample {
             battery_v: self.battery.loaded_v + v_noise,
             current_a: self.battery.current_a + i_noise,

@@ -24,9 +24,15 @@
 //!   from Förster 2015).
 //! - **Battery.** 1S LiPo: open-circuit curve of the stock firmware, internal resistance, constant
 //!   power load `∝ T^1.5` calibrated to 2.1 A at a 0.033 kg hover.
-//! - **Sensors.** IMU at each tick (bias, white noise, BMI088 ranges; the accelerometer reads the
-//!   specific force of the latest step), power sensor, mocap at 250 Hz with noise, latency
-//!   queue, Gilbert–Elliott dropouts and an exact frame tilt.
+//! - **Sensors** (`docs/simulated-sensors.md`, defaults from the BMI088 datasheet and published
+//!   mocap latencies in [`constants`]). IMU at each tick: constant bias plus a gyro bias random
+//!   walk, white noise at the BMI088's filter bandwidth, accelerometer vibration at each
+//!   rotor's frequency (amplitude `∝ ω²`, sampled at 500 Hz so it aliases), BMI088 ranges, a
+//!   delay in whole ticks; the accelerometer reads the specific force of the latest step.
+//!   Power sensor. Mocap at 250 Hz: noise, occlusion bursts (start rate, geometric length),
+//!   single-frame outliers, latency with jitter (frames never overtake), an exact frame tilt;
+//!   then the pose radio ([`LinkConfig`]: broadcast loss and latency), for both [`MocapLink`]s.
+//!   [`link_model`]: the lossy delay line they use.
 //! - **Contacts.** Spring-dampers at 4 feet (and 4 top points when upside down) against the floor
 //!   and axis-aligned boxes (face of least penetration), friction damper capped at `μN`;
 //!   drone–drone spheres found by a sort-and-sweep broad phase.
@@ -48,14 +54,16 @@ mod broadphase;
 pub mod config;
 pub mod constants;
 mod drone;
+pub mod link_model;
 pub mod motor;
 mod noise;
 pub mod radio;
 pub mod scenario;
+mod sensors;
 mod world;
 
 pub use config::{
     BatteryConfig, BoxObstacle, ConfigError, Draw, DroneSpawn, EnvConfig, ImuConfig, LinkConfig,
-    MassModel, MocapConfig, PlantConfig, WorldConfig, rest_height_m,
+    MassModel, MocapConfig, PlantConfig, WorldConfig, hover_rotor_speed_rad_s, rest_height_m,
 };
 pub use world::{CrtpReceiveError, GroundTruth, MocapLink, Push, World};

@@ -6,6 +6,7 @@
 //! seed gives the same numbers on every platform.
 
 use rand_core::RngCore;
+use swarmdeck_firmware::math::Vec3;
 
 const LAYERS: usize = 128;
 /// Right edge of the base layer (Marsaglia & Tsang's `r` for 128 layers).
@@ -96,6 +97,19 @@ impl Ziggurat {
                 return h as f32 * self.w[i];
             }
         }
+    }
+}
+
+/// Two noise vectors, σ `s1` and `s2` (no draw when both are 0).
+#[inline(always)]
+pub(crate) fn normals6<R: RngCore>(rng: &mut R, zig: &Ziggurat, s1: f32, s2: f32) -> (Vec3, Vec3) {
+    if s1 > 0.0 || s2 > 0.0 {
+        let (a, b) = zig.pair(rng);
+        let (c, d) = zig.pair(rng);
+        let (e, f) = zig.pair(rng);
+        (Vec3::new(a, b, c) * s1, Vec3::new(d, e, f) * s2)
+    } else {
+        (Vec3::ZERO, Vec3::ZERO)
     }
 }
 

@@ -154,7 +154,12 @@ fn resting_drone_with_default_noise_reads_g_on_average() {
     assert!((mean.z - GRAVITY_M_S2).abs() < 0.06, "{mean:?}");
     assert!(mean.x.abs() < 0.06 && mean.y.abs() < 0.06);
     let var_x = samples.iter().map(|a| (a.x - mean.x).powi(2)).sum::<f32>() / n as f32;
-    assert!((var_x.sqrt() - 0.15).abs() < 0.01, "σ {}", var_x.sqrt());
+    // Motors off: no vibration, only the BMI088's white noise.
+    assert!(
+        (var_x.sqrt() / ACCEL_NOISE_M_S2 - 1.0).abs() < 0.05,
+        "σ {}",
+        var_x.sqrt()
+    );
 }
 
 #[test]
@@ -352,7 +357,7 @@ fn mocap_arrives_at_250_hz_with_the_configured_latency() {
 }
 
 #[test]
-fn mocap_dropouts_follow_the_gilbert_elliott_statistics() {
+fn mocap_dropouts_come_in_bursts_at_the_configured_rate_and_length() {
     let mut config = WorldConfig::ideal();
     config.mocap = MocapConfig {
         dropout_rate_hz: 2.5,
@@ -364,15 +369,16 @@ fn mocap_dropouts_follow_the_gilbert_elliott_statistics() {
         .collect();
     let mut w = world(config, &spawns);
     overrides(&mut w, [0; 4]);
-    let (mut frames, mut lost, mut bursts) = (0u32, 0u32, 0u32);
+    let (mut tracked, mut lost, mut bursts) = (0u32, 0u32, 0u32);
     let mut in_burst = [false; 20];
     for _ in 0..15_000 {
         // Latency 0: the frame sampled at step 4k arrives on the tick at 4k.
         w.run_steps(1);
         for (i, b) in in_burst.iter_mut().enumerate() {
             let got = w.last_tick_input(i).expect("ticked").pose.is_some();
-            frames += 1;
-            if !got {
+            if got {
+                tracked += 1;
+            } else {
                 lost += 1;
                 if !*b {
                     bursts += 1;
@@ -382,8 +388,12 @@ fn mocap_dropouts_follow_the_gilbert_elliott_statistics() {
         }
         w.run_steps(3);
     }
-    let loss = f64::from(lost) / f64::from(frames);
-    let expected = 0.01 / (0.01 + 1.0 / 3.0);
+    // Bursts start at 2.5 per second of tracked time and last 3 frames (12 ms) on average:
+    // a loss share of 2.5·0.012 / (1 + 2.5·0.012) ≈ 2.9 %.
+    let rate = f64::from(bursts) / (f64::from(tracked) / 250.0);
+    assert!((rate / 2.5 - 1.0).abs() < 0.1, "{rate} bursts/s");
+    let loss = f64::from(lost) / f64::from(lost + tracked);
+    let expected = 0.03 / 1.03;
     assert!(
         (loss / expected - 1.0).abs() < 0.12,
         "loss {loss} vs {expected}"

@@ -1,0 +1,368 @@
+//! The sensor models of one drone: the IMU (white noise, constant bias and bias random walk,
+//! vibration at the rotor frequencies, delay) and the mocap pose stream (noise, occlusion
+//! bursts, outliers, latency with jitter, then the radio's broadcast loss and latency).
+//!
+//! The models and their defaults are described in `docs/simulated-sensors.md`; the exact
+//! per-frame mocap model in [`crate::MocapConfig`].
+
+use crate::config::{
+    IMU_HISTORY_TICKS, MOCAP_QUEUE_CAPACITY, WorldConfig, hover_rotor_speed_rad_s,
+};
+use crate::constants::{ACCEL_RANGE_M_S2, GYRO_RANGE_RAD_S, VIBRATION_XY_SHARE};
+use crate::link_model::{DelayLine, LinkModel, ceil_steps};
+use crate::motor::rotor_speed_rad_s;
+use crate::noise::{Ziggurat, normals6};
+use rand::Rng;
+use rand_core::RngCore;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use swarmdeck_firmware::math::{Quat, Vec3};
+use swarmdeck_firmware::{ImuSample, MocapPose};
+
+/// Spin direction of motors M1..M4 about body z (+1: counter-clockwise seen from above). The
+/// yaw torque `k(−T1 + T2 − T3 + T4)` is the rotors' drag reaction, so M1 and M3 spin
+/// counter-clockwise.
+const SPIN: [f32; 4] = [1.0, -1.0, 1.0, -1.0];
+
+/// Above this rotor phase step change per tick [rad] the rotation is recomputed exactly
+/// instead of by the series (a motor starting or stopping).
+const SERIES_LIMIT_RAD: f32 = 0.25;
+
+/// Chance `p` as a threshold on a uniform `u32` draw (`u < threshold` with chance `p`).
+fn threshold(p: f32) -> u64 {
+    let p = if p.is_finite() {
+        p.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (f64::from(p) * 4_294_967_296.0).round() as u64
+}
+
+/// Chance that a Poisson process of `rate_hz` fires in one frame of `1/frame_hz`.
+fn per_frame(rate_hz: f32, frame_hz: f32) -> f32 {
+    1.0 - libm::expf(-rate_hz / frame_hz)
+}
+
+/// Precomputed sensor constants of a world, shared by all drones.
+#[derive(Clone, Debug)]
+pub(crate) struct SensorEnv {
+    gyro_noise: f32,
+    accel_noise: f32,
+    /// σ of one tick's gyro bias step [rad/s].
+    bias_walk_step: f32,
+    /// `vibration_m_s2 / ω_hover²` [m/s² per (rad/s)²].
+    vibration_per_w2: f32,
+    tick_s: f32,
+    imu_delay_ticks: usize,
+    pub mocap_pos_noise: f32,
+    pub mocap_rot_noise: f32,
+    /// Mocap and radio latency together [physics steps], fractional.
+    latency_steps: f32,
+    /// Mocap jitter [physics steps].
+    jitter_steps: f32,
+    /// Per-frame chance (as a `u32` threshold) that a tracked frame starts a burst.
+    burst_start: u64,
+    /// Per-frame chance (as a `u32` threshold) that a burst goes on after a lost frame.
+    burst_stay: u64,
+    outlier: u64,
+    outlier_m: f32,
+    /// The radio's loss of pose broadcasts (its latency is in `latency_steps`).
+    radio: LinkModel,
+}
+
+impl SensorEnv {
+    pub fn new(c: &WorldConfig) -> Self {
+        let tick_s = 1.0 / crate::config::FIRMWARE_HZ as f32;
+        let steps_per_s = c.physics_hz as f32;
+        let frame_hz = c.mocap.rate_hz as f32;
+        let w_hover = hover_rotor_speed_rad_s();
+        let mean_frames = (c.mocap.dropout_mean_s * frame_hz).max(1.0);
+        let radio = LinkModel::new(&c.radio, steps_per_s);
+        Self {
+            gyro_noise: c.imu.gyro_noise_rad_s,
+            accel_noise: c.imu.accel_noise_m_s2,
+            bias_walk_step: c.imu.gyro_bias_walk_rad_s2 * tick_s.sqrt(),
+            vibration_per_w2: c.imu.vibration_m_s2 / (w_hover * w_hover),
+            tick_s,
+            imu_delay_ticks: ((c.imu.delay_s / tick_s).round().max(0.0) as usize)
+                .min(IMU_HISTORY_TICKS - 1),
+            mocap_pos_noise: c.mocap.position_noise_m,
+            mocap_rot_noise: c.mocap.orientation_noise_rad,
+            latency_steps: c.mocap.latency_s * steps_per_s + radio.latency_steps(),
+            jitter_steps: c.mocap.jitter_s * steps_per_s,
+            burst_start: threshold(per_frame(c.mocap.dropout_rate_hz, frame_hz)),
+            burst_stay: threshold(1.0 - 1.0 / mean_frames),
+            outlier: threshold(per_frame(c.mocap.outlier_rate_hz, frame_hz)),
+            outlier_m: c.mocap.outlier_m,
+            radio,
+        }
+    }
+}
+
+/// `v` with NaN as 0 and each component clamped to `±limit` (the sensor's range).
+#[inline]
+fn clamp3(v: Vec3, limit: f32) -> Vec3 {
+    v.finite_or_zero().clamp_abs(Vec3::splat(limit))
+}
+
+/// A unit complex number `(re, im)` renormalised by one Newton step (it is unit to rounding).
+#[inline(always)]
+fn renorm(z: [f32; 2]) -> [f32; 2] {
+    let n2 = z[0] * z[0] + z[1] * z[1];
+    let k = 1.5 - 0.5 * n2;
+    [z[0] * k, z[1] * k]
+}
+
+#[inline(always)]
+fn cmul(a: [f32; 2], b: [f32; 2]) -> [f32; 2] {
+    [a[0] * b[0] - a[1] * b[1], a[0] * b[1] + a[1] * b[0]]
+}
+
+/// `exp(i·x)` exactly.
+fn cis(x: f32) -> [f32; 2] {
+    let (s, c) = libm::sincosf(x);
+    [c, s]
+}
+
+/// One drone's IMU state.
+#[derive(Clone, Debug)]
+pub(crate) struct ImuState {
+    gyro_bias: Vec3,
+    accel_bias: Vec3,
+    /// Rotor phase of each motor as a unit complex number `(cos φ, sin φ)`.
+    rotor_phase: [[f32; 2]; 4],
+    /// Each rotor's phase step over one tick, `exp(i·ω·tick)`, for the speed `turn_speed`.
+    rotor_turn: [[f32; 2]; 4],
+    turn_speed_rad_s: [f32; 4],
+    /// The latest samples, one per tick (a ring; used only with a delay).
+    history: [ImuSample; IMU_HISTORY_TICKS],
+    head: u8,
+    primed: bool,
+}
+
+impl ImuState {
+    /// Draws the constant biases (uniform in `±max`, as before the bias walk existed) and the
+    /// rotors' initial phases from `rng`.
+    pub fn new(c: &WorldConfig, rng: &mut Xoshiro256PlusPlus) -> Self {
+        let sym = |rng: &mut Xoshiro256PlusPlus, h: f32| {
+            if h > 0.0 {
+                rng.random_range(-h..=h)
+            } else {
+                0.0
+            }
+        };
+        let gb = c.imu.gyro_bias_max_rad_s;
+        let gyro_bias = Vec3::new(sym(rng, gb), sym(rng, gb), sym(rng, gb));
+        let ab = c.imu.accel_bias_max_m_s2;
+        let accel_bias = Vec3::new(sym(rng, ab), sym(rng, ab), sym(rng, ab));
+        Self::with_biases(gyro_bias, accel_bias, rng)
+    }
+
+    fn with_biases(gyro_bias: Vec3, accel_bias: Vec3, rng: &mut Xoshiro256PlusPlus) -> Self {
+        let rotor_phase =
+            core::array::from_fn(|_| cis(rng.random_range(0.0..core::f32::consts::TAU)));
+        Self {
+            gyro_bias,
+            accel_bias,
+            rotor_phase,
+            rotor_turn: [[1.0, 0.0]; 4],
+            turn_speed_rad_s: [0.0; 4],
+            history: [ImuSample::default(); IMU_HISTORY_TICKS],
+            head: 0,
+            primed: false,
+        }
+    }
+
+    /// Advances each rotor's phase by one tick at its present speed and returns the summed
+    /// vibration [m/s²], body frame.
+    #[inline]
+    fn vibration(&mut self, env: &SensorEnv, motor_state: &[f32; 4]) -> Vec3 {
+        let mut v = Vec3::ZERO;
+        for i in 0..4 {
+            let w = rotor_speed_rad_s(motor_state[i]);
+            let d = (w - self.turn_speed_rad_s[i]) * env.tick_s;
+            if d != 0.0 {
+                self.rotor_turn[i] = if d.abs() < SERIES_LIMIT_RAD {
+                    // exp(i·d) by its series (error < d⁷/5040 < 1e-8 rad): no sin per tick.
+                    let d2 = d * d;
+                    let c = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0));
+                    let s = d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0)));
+                    renorm(cmul(self.rotor_turn[i], [c, s]))
+                } else {
+                    cis(w * env.tick_s)
+                };
+                self.turn_speed_rad_s[i] = w;
+            }
+            let [re, im] = renorm(cmul(self.rotor_phase[i], self.rotor_turn[i]));
+            self.rotor_phase[i] = [re, im];
+            let a = env.vibration_per_w2 * w * w;
+            let axy = a * VIBRATION_XY_SHARE;
+            v += Vec3::new(axy * re, axy * SPIN[i] * im, a * im);
+        }
+        v
+    }
+
+    /// The sample the firmware reads at this tick: the true body rate `omega_rad_s` and
+    /// specific force `specific_force_m_s2` [body frame] with bias, walk, noise and vibration,
+    /// clamped to the BMI088 ranges, delayed by the configured ticks. `motor_state`: the
+    /// motors' effective PWM (∝ rotor speed).
+    #[inline]
+    pub fn sample(
+        &mut self,
+        env: &SensorEnv,
+        rng: &mut Xoshiro256PlusPlus,
+        zig: &Ziggurat,
+        omega_rad_s: Vec3,
+        specific_force_m_s2: Vec3,
+        motor_state: &[f32; 4],
+    ) -> ImuSample {
+        let (gyro_noise, accel_noise) = normals6(rng, zig, env.gyro_noise, env.accel_noise);
+        if env.bias_walk_step > 0.0 {
+            let (a, b) = zig.pair(rng);
+            let (c, _) = zig.pair(rng);
+            self.gyro_bias += Vec3::new(a, b, c) * env.bias_walk_step;
+        }
+        let mut accel = specific_force_m_s2 + self.accel_bias + accel_noise;
+        if env.vibration_per_w2 > 0.0 {
+            accel += self.vibration(env, motor_state);
+        }
+        let now = ImuSample {
+            gyro_rad_s: clamp3(omega_rad_s + self.gyro_bias + gyro_noise, GYRO_RANGE_RAD_S),
+            accel_m_s2: clamp3(accel, ACCEL_RANGE_M_S2),
+        };
+        let delay = env.imu_delay_ticks;
+        if delay == 0 {
+            return now;
+        }
+        if !self.primed {
+            // Before the first tick the sensor has read the same for ever.
+            self.history = [now; IMU_HISTORY_TICKS];
+            self.primed = true;
+        }
+        let mask = IMU_HISTORY_TICKS - 1;
+        let head = (usize::from(self.head) + 1) & mask;
+        self.head = head as u8;
+        self.history[head] = now;
+        self.history[(head + IMU_HISTORY_TICKS - delay) & mask]
+    }
+}
+
+/// One drone's mocap pipeline state: frames in flight and the occlusion burst.
+#[derive(Clone, Debug)]
+pub(crate) struct MocapState {
+    queue: DelayLine<MocapPose, MOCAP_QUEUE_CAPACITY>,
+    in_burst: bool,
+}
+
+impl MocapState {
+    pub fn new() -> Self {
+        Self {
+            queue: DelayLine::new(MocapPose {
+                position_m: Vec3::ZERO,
+                mocap_from_marker: Quat::IDENTITY,
+            }),
+            in_burst: false,
+        }
+    }
+
+    /// Whether this frame is lost to an occlusion burst; also draws whether it is an outlier
+    /// (returned second). One `u64` from `rng` when bursts or outliers are on.
+    #[inline]
+    pub fn occluded_or_outlier(
+        &mut self,
+        env: &SensorEnv,
+        rng: &mut Xoshiro256PlusPlus,
+    ) -> (bool, bool) {
+        if !self.in_burst && env.burst_start == 0 && env.outlier == 0 {
+            return (false, false);
+        }
+        let u = rng.next_u64();
+        let (u_burst, u_outlier) = (u & 0xFFFF_FFFF, u >> 32);
+        self.in_burst = if self.in_burst {
+            u_burst < env.burst_stay
+        } else {
+            u_burst < env.burst_start
+        };
+        (self.in_burst, u_outlier < env.outlier)
+    }
+
+    /// The position error of an outlier: `outlier_m` in a uniformly random direction.
+    #[cold]
+    pub fn outlier_offset(env: &SensorEnv, rng: &mut Xoshiro256PlusPlus, zig: &Ziggurat) -> Vec3 {
+        let (a, b) = zig.pair(rng);
+        let (c, _) = zig.pair(rng);
+        Vec3::new(a, b, c).try_normalize().unwrap_or(Vec3::Z) * env.outlier_m
+    }
+
+    /// Sends a frame sampled at `step` through the radio into the queue: lost with the radio's
+    /// chance, otherwise due at `step + latency + U(0, jitter) + radio latency` (rounded up to
+    /// a step), never before the frame before it.
+    #[inline]
+    pub fn send(
+        &mut self,
+        env: &SensorEnv,
+        rng: &mut Xoshiro256PlusPlus,
+        step: u64,
+        pose: MocapPose,
+    ) {
+        if env.radio.lost(rng) {
+            return;
+        }
+        let jitter = if env.jitter_steps > 0.0 {
+            (rng.next_u32() >> 8) as f32 * (1.0 / 16_777_216.0) * env.jitter_steps
+        } else {
+            0.0
+        };
+        self.queue
+            .push(step + ceil_steps(env.latency_steps + jitter), pose);
+    }
+
+    /// The oldest frame due at or before `step`, removed.
+    #[inline]
+    pub fn pop_due(&mut self, step: u64) -> Option<MocapPose> {
+        self.queue.pop_due(step)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::constants::*;
+    use rand_core::SeedableRng;
+
+    #[test]
+    fn default_noise_constants_follow_from_density_and_bandwidth() {
+        let g = GYRO_NOISE_DENSITY_RAD_S_RTHZ * GYRO_BANDWIDTH_HZ.sqrt();
+        assert!((g / GYRO_NOISE_RAD_S - 1.0).abs() < 0.005, "{g}");
+        let a = ACCEL_NOISE_DENSITY_M_S2_RTHZ * ACCEL_BANDWIDTH_HZ.sqrt();
+        assert!((a / ACCEL_NOISE_M_S2 - 1.0).abs() < 0.005, "{a}");
+        let w = hover_rotor_speed_rad_s();
+        assert!((2000.0..2200.0).contains(&w), "{w}");
+    }
+
+    #[test]
+    fn the_rotor_phase_follows_the_exact_rotation_through_speed_changes() {
+        let c = WorldConfig {
+            imu: crate::ImuConfig {
+                vibration_m_s2: 1.0,
+                ..crate::ImuConfig::ideal()
+            },
+            ..WorldConfig::ideal()
+        };
+        let env = SensorEnv::new(&c);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+        let mut imu = ImuState::new(&c, &mut rng);
+        let mut phase = f64::from(imu.rotor_phase[0][1].atan2(imu.rotor_phase[0][0]));
+        // Ramp from 0 through hover speed and back, the way a motor lag moves.
+        let mut s = 0.0f32;
+        for k in 0..20_000 {
+            let target = if k < 10_000 { 50_000.0 } else { 20_000.0 };
+            s = target + (s - target) * 0.935;
+            let _ = imu.vibration(&env, &[s; 4]);
+            phase += f64::from(rotor_speed_rad_s(s)) * f64::from(env.tick_s);
+        }
+        let got = f64::from(imu.rotor_phase[0][1].atan2(imu.rotor_phase[0][0]));
+        let err = (got - phase).rem_euclid(core::f64::consts::TAU);
+        let err = err.min(core::f64::consts::TAU - err);
+        assert!(err < 1e-2, "phase error {err} rad after 40 s");
+    }
+}
