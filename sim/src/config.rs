@@ -62,7 +62,8 @@ fn check_vec(field: &'static str, v: Vec3, limit: f32) -> Result<(), ConfigError
 pub enum MassModel {
     /// Every drone weighs this much [kg].
     Fixed(f32),
-    /// Drawn uniformly in `[min_kg, max_kg]` per drone (real CF2.x: 0.029–0.039 kg with decks).
+    /// Drawn uniformly in `[min_kg, max_kg]` per drone (real CF2.x: 0.027–0.037 kg with markers
+    /// and decks).
     Uniform {
         /// Lightest [kg].
         min_kg: f32,
@@ -72,10 +73,12 @@ pub enum MassModel {
 }
 
 impl Default for MassModel {
+    /// Uniform in [`MASS_MIN_KG`, `MASS_MAX_KG`] (27 g bare CF2.1 to Crazyswarm2's 34 g with
+    /// markers plus a deck).
     fn default() -> Self {
         Self::Uniform {
-            min_kg: 0.029,
-            max_kg: 0.039,
+            min_kg: MASS_MIN_KG,
+            max_kg: MASS_MAX_KG,
         }
     }
 }
@@ -139,39 +142,60 @@ pub struct PlantConfig {
 }
 
 impl Default for PlantConfig {
+    /// Distributions spanning the published Crazyflie 2.x figures, centred between them (not on
+    /// the controller's nominal values); each range and its sources are in
+    /// [`crate::constants`] and `docs/simulated-plant.md`.
     fn default() -> Self {
-        let gain = Draw::Uniform {
-            min: 0.97,
-            max: 1.03,
-        };
+        let u = |min, max| Draw::Uniform { min, max };
         Self {
             mass: MassModel::default(),
-            inertia_scale: Draw::Fixed(1.0),
-            motor_tau_up_s: Draw::Fixed(MOTOR_TIME_CONSTANT_S),
-            motor_tau_down_s: Draw::Fixed(MOTOR_TIME_CONSTANT_S),
-            thrust_scale: [gain; 4],
-            torque_per_thrust_m: Draw::Fixed(TORQUE_PER_THRUST_M),
-            com_offset_m: [Draw::Fixed(0.0); 3],
-            arm_length_m: Draw::Fixed(ARM_M),
+            inertia_scale: u(INERTIA_SCALE_MIN, INERTIA_SCALE_MAX),
+            motor_tau_up_s: u(MOTOR_TAU_UP_MIN_S, MOTOR_TAU_UP_MAX_S),
+            motor_tau_down_s: u(MOTOR_TAU_DOWN_MIN_S, MOTOR_TAU_DOWN_MAX_S),
+            thrust_scale: [u(THRUST_SCALE_MIN, THRUST_SCALE_MAX); 4],
+            torque_per_thrust_m: u(TORQUE_PER_THRUST_MIN_M, TORQUE_PER_THRUST_MAX_M),
+            com_offset_m: [
+                u(-COM_OFFSET_XY_MAX_M, COM_OFFSET_XY_MAX_M),
+                u(-COM_OFFSET_XY_MAX_M, COM_OFFSET_XY_MAX_M),
+                Draw::Fixed(0.0),
+            ],
+            arm_length_m: u(ARM_MIN_M, ARM_MAX_M),
         }
     }
 }
 
 impl PlantConfig {
-    /// Every drone exactly nominal: the published centre of every quantity, no spread
-    /// (mass 0.033 kg).
+    /// Every drone exactly the controller's nominal plant: mass 0.033 kg, Förster's inertia,
+    /// arm 0.046 m and torque per thrust, Förster's thrust fit, a symmetric 30 ms motor lag, no
+    /// centre-of-mass offset. For tests that check physics against closed-form answers.
     pub fn nominal() -> Self {
-        let d = Self::default();
-        let fix = |x: Draw| Draw::Fixed(x.centre());
         Self {
             mass: MassModel::Fixed(0.033),
-            inertia_scale: fix(d.inertia_scale),
-            motor_tau_up_s: fix(d.motor_tau_up_s),
-            motor_tau_down_s: fix(d.motor_tau_down_s),
-            thrust_scale: d.thrust_scale.map(fix),
-            torque_per_thrust_m: fix(d.torque_per_thrust_m),
-            com_offset_m: d.com_offset_m.map(fix),
-            arm_length_m: fix(d.arm_length_m),
+            inertia_scale: Draw::Fixed(1.0),
+            motor_tau_up_s: Draw::Fixed(MOTOR_TIME_CONSTANT_S),
+            motor_tau_down_s: Draw::Fixed(MOTOR_TIME_CONSTANT_S),
+            thrust_scale: [Draw::Fixed(1.0); 4],
+            torque_per_thrust_m: Draw::Fixed(TORQUE_PER_THRUST_M),
+            com_offset_m: [Draw::Fixed(0.0); 3],
+            arm_length_m: Draw::Fixed(ARM_M),
+        }
+    }
+
+    /// The centre of every distribution of `self`, no spread (mass: the middle of its range).
+    pub fn centred(&self) -> Self {
+        let fix = |x: Draw| Draw::Fixed(x.centre());
+        Self {
+            mass: MassModel::Fixed(match self.mass {
+                MassModel::Fixed(kg) => kg,
+                MassModel::Uniform { min_kg, max_kg } => 0.5 * (min_kg + max_kg),
+            }),
+            inertia_scale: fix(self.inertia_scale),
+            motor_tau_up_s: fix(self.motor_tau_up_s),
+            motor_tau_down_s: fix(self.motor_tau_down_s),
+            thrust_scale: self.thrust_scale.map(fix),
+            torque_per_thrust_m: fix(self.torque_per_thrust_m),
+            com_offset_m: self.com_offset_m.map(fix),
+            arm_length_m: fix(self.arm_length_m),
         }
     }
 
@@ -319,13 +343,17 @@ impl MocapConfig {
 /// The air and the surroundings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EnvConfig {
-    /// Mean wind [m/s], world frame; acts through the rotor drag.
+    /// Mean wind [m/s], world frame; acts through the rotor drag on the air velocity relative to
+    /// the drone.
     pub wind_m_s: Vec3,
-    /// Turbulence intensity σ of each wind component [m/s] (Dryden-type gusts; 0: none).
+    /// Turbulence intensity σ of each wind component [m/s]: first-order Dryden gusts per drone
+    /// and axis (length scales [`GUST_LENGTH_XY_M`], [`GUST_LENGTH_Z_M`]), added to the mean
+    /// wind; 0: none.
     pub gust_m_s: f32,
-    /// Ground effect near the floor and box tops.
+    /// Ground effect near the floor and box tops (Cheeseman–Bennett, per rotor).
     pub ground_effect: bool,
-    /// Downwash of a drone on the drones below it.
+    /// Downwash of a drone on the drones below it (a spreading Gaussian jet fitted to the
+    /// Neural-Swarm measurements), recomputed every 10 ms.
     pub downwash: bool,
     /// Rotor-induced aerodynamic drag (gym-pybullet-drones model).
     pub rotor_drag: bool,
@@ -335,14 +363,28 @@ pub struct EnvConfig {
 }
 
 impl Default for EnvConfig {
+    /// An indoor flight hall: still air (no mean wind, no gusts: Dryden's spectra describe the
+    /// atmospheric boundary layer outdoors; indoors the air a drone meets is moved mostly by the
+    /// other drones, which the downwash model covers), ground effect, downwash and rotor drag on.
     fn default() -> Self {
         Self {
             wind_m_s: Vec3::ZERO,
             gust_m_s: 0.0,
-            ground_effect: false,
-            downwash: false,
+            ground_effect: true,
+            downwash: true,
             rotor_drag: true,
             extra_force_n: Vec3::ZERO,
+        }
+    }
+}
+
+impl EnvConfig {
+    /// Still air without ground effect or downwash (rotor drag on): closed-form physics.
+    pub fn ideal() -> Self {
+        Self {
+            ground_effect: false,
+            downwash: false,
+            ..Self::default()
         }
     }
 }
@@ -451,8 +493,8 @@ impl Default for WorldConfig {
 }
 
 impl WorldConfig {
-    /// A noiseless, spread-free world (nominal plant with 0.033 kg, ideal IMU and mocap at
-    /// 250 Hz, no gusts, no radio loss): handy for tests that check physics against
+    /// A noiseless, spread-free world (the controller's nominal plant with 0.033 kg, ideal IMU
+    /// and mocap at 250 Hz, still air without ground effect or downwash, no radio loss): handy for tests that check physics against
     /// closed-form answers.
     pub fn ideal() -> Self {
         Self {
@@ -464,11 +506,7 @@ impl WorldConfig {
                 current_noise_a: 0.0,
                 ..BatteryConfig::default()
             },
-            env: EnvConfig {
-                gust_m_s: 0.0,
-                wind_m_s: Vec3::ZERO,
-                ..EnvConfig::default()
-            },
+            env: EnvConfig::ideal(),
             radio: LinkConfig::default(),
             ..Self::default()
         }

@@ -1,8 +1,9 @@
 //! Physical constants of the simulated Crazyflie 2.x, each with its unit and source.
 //!
-//! Sources are named as in `shared/docs/crazyflie-reference.md` §5 ("Physical parameters"):
-//! Förster 2015 (ETH BSc thesis, system identification of the Crazyflie 2.0),
-//! gym-pybullet-drones (`assets/cf2x.urdf`, `BaseAviary._drag`), crazyflie-firmware.
+//! Sources: Förster 2015 (J. Förster, "System Identification of the Crazyflie 2.0 Nano
+//! Quadrocopter", BSc thesis, ETH Zürich), gym-pybullet-drones (`assets/cf2x.urdf`,
+//! `BaseAviary._drag`), crazyflie-firmware; the per-drone plant distributions and the
+//! aerodynamic models at the end of this file name theirs (see also `docs/simulated-plant.md`).
 
 use swarmdeck_firmware::math::Vec3;
 
@@ -150,3 +151,135 @@ pub const BODY_RATE_GUARD_RAD_S: f32 = 200.0;
 
 /// Numerical guard on the speed [m/s] (rotor drag limits a full-thrust climb to ≈ 30 m/s).
 pub const SPEED_GUARD_M_S: f32 = 100.0;
+
+// ---------------------------------------------------------------------------------------------
+// Plant truth distributions and aerodynamics (issue 9). Each simulated drone draws its own truth
+// from these ranges; the controller keeps its nominal values (`swarmdeck_firmware::Params`) and
+// never reads them. The choices are tabulated in `docs/simulated-plant.md`.
+// ---------------------------------------------------------------------------------------------
+
+/// Inertia diagonal measured by Luis & Le Ny 2016 [kg·m²] (C. Luis, J. Le Ny, "Design of a
+/// trajectory tracking controller for a nanoquadcopter", tech. report, Polytechnique Montréal;
+/// also Crazyswarm2's simulator and crazyflie-firmware's Lee controller). 19 %, 16 %
+/// and 35 % above Förster's [`INERTIA_KG_M2`].
+pub const INERTIA_LUIS_LE_NY_KG_M2: Vec3 = Vec3::new(16.6e-6, 16.6e-6, 29.3e-6);
+
+/// Smallest inertia scale drawn (× [`INERTIA_KG_M2`]) [-]: 5 % below Förster 2015.
+pub const INERTIA_SCALE_MIN: f32 = 0.95;
+/// Largest inertia scale drawn [-]: 5 % above Luis & Le Ny's largest ratio (Jzz, 1.35). The
+/// centre, 1.175, lies between the two measurements.
+pub const INERTIA_SCALE_MAX: f32 = 1.40;
+
+/// Lightest drone drawn [kg]: Bitcraze's 27 g take-off weight of a bare CF2.1 (also Förster
+/// 2015 and gym-pybullet-drones' `cf2x.urdf`).
+pub const MASS_MIN_KG: f32 = 0.027;
+/// Heaviest drone drawn [kg]: Crazyswarm2's 34 g (with mocap markers) plus a light deck.
+pub const MASS_MAX_KG: f32 = 0.037;
+
+/// Shortest motor time constant, speeding up [s]. Bitcraze ("Measuring propeller RPM part 3",
+/// 2015) measured 0 → 25 krpm in ≈ 180 ms on a CF2.0 (τ ≈ 50–60 ms for that large,
+/// current-limited step); the small-signal response around hover is faster (the controller's
+/// `Params::full()` models 30 ms). The 15 ms lower end is an assumption, not a measurement.
+pub const MOTOR_TAU_UP_MIN_S: f32 = 0.015;
+/// Longest motor time constant, speeding up [s].
+pub const MOTOR_TAU_UP_MAX_S: f32 = 0.045;
+/// Shortest motor time constant, slowing down [s]: a brushed motor driven by a one-quadrant
+/// PWM stage is not braked; the rotor coasts down on its aerodynamic drag, so spin-down is no
+/// faster than spin-up (Bitcraze 2015 reports similar slopes between 15 and 20 krpm, slower
+/// below).
+pub const MOTOR_TAU_DOWN_MIN_S: f32 = 0.025;
+/// Longest motor time constant, slowing down [s] (the large-signal 60 ms of Bitcraze 2015).
+pub const MOTOR_TAU_DOWN_MAX_S: f32 = 0.065;
+
+/// Smallest per-motor thrust scale (× Förster's fit) [-]. Förster 2015 and Bitcraze's 2015 thrust
+/// table agree within 2 % (58 g at 93.75 % PWM); Crazyswarm2's system-identification fit
+/// (IMRCLab `crazyflie-system-id`, used by `crazyflie_sim`) gives ≈ 0.79 of Förster's thrust at
+/// PWM 40 000–60 000. A per-motor draw as wide as both would make motor-to-motor spreads far
+/// beyond any report, so the range leans from Förster towards the newer fit.
+pub const THRUST_SCALE_MIN: f32 = 0.88;
+/// Largest per-motor thrust scale [-].
+pub const THRUST_SCALE_MAX: f32 = 1.02;
+
+/// Smallest torque per thrust drawn [m]: crazyflie-firmware's `THRUST2TORQUE` for the thrust
+/// upgrade kit is 0.00516, Förster 2015 0.00596, Crazyswarm2 0.006.
+pub const TORQUE_PER_THRUST_MIN_M: f32 = 0.0055;
+/// Largest torque per thrust drawn [m]: crazyflie-firmware's 2.1+ propellers 0.00699, legacy
+/// propellers 0.00735. (gym-pybullet-drones' `km/kf` = 0.0251 m is 4× all others and left out.)
+pub const TORQUE_PER_THRUST_MAX_M: f32 = 0.0075;
+
+/// Largest horizontal offset of the centre of mass from the geometric centre [m] (battery and
+/// deck placement by hand; an assumption: no source measures it).
+pub const COM_OFFSET_XY_MAX_M: f32 = 0.001;
+
+/// Shortest arm drawn [m]: 0.046 m (crazyflie-firmware `ARM_LENGTH`, Förster 2015, Crazyswarm2;
+/// Bitcraze's 92 mm motor-to-motor diagonal) ± 1 mm of frame tolerance. gym-pybullet-drones'
+/// `arm = 0.0397` contradicts the 92 mm diagonal and is left out.
+pub const ARM_MIN_M: f32 = 0.045;
+/// Longest arm drawn [m].
+pub const ARM_MAX_M: f32 = 0.047;
+
+/// Propeller radius [m] (gym-pybullet-drones `cf2x.urdf` `prop_radius` 2.31348e-2; the CF2.x's
+/// 45–47 mm propellers).
+pub const ROTOR_RADIUS_M: f32 = 0.0231;
+
+/// Height of the rotor discs above the centre of mass [m] (the propellers turn ≈ 20 mm above the
+/// motor-mount feet, which are [`FOOT_DEPTH_M`] below the centre of mass; an estimate).
+pub const ROTOR_HEIGHT_BODY_M: f32 = 0.01;
+
+/// Ground effect is computed only while the centre of mass is less than this above the surface
+/// below [m]: at 0.3 m (13 rotor radii) Cheeseman–Bennett's gain is 1.0004.
+pub const GROUND_EFFECT_MAX_HEIGHT_M: f32 = 0.3;
+
+/// Rotor height below which the ground-effect gain is held [m]: Cheeseman & Bennett's formula
+/// is singular at `z = R/4` and overestimates below `z ≈ R/2` (measured gains stay near 1.3);
+/// at `R/2` it gives 4/3.
+pub const GROUND_EFFECT_MIN_HEIGHT_M: f32 = 0.5 * ROTOR_RADIUS_M;
+
+/// Cheeseman–Bennett ground effect (I. C. Cheeseman, W. E. Bennett, "The effect of the ground on
+/// a helicopter rotor in forward flight", ARC R&M 3021, 1955): thrust in ground effect over thrust
+/// out of it at equal power, `T_IGE/T_OGE = 1/(1 − (R/4z)²)`, for a rotor of radius `R` at height
+/// `z` above the ground; held at `z = R/2` below that. `z` in [m].
+#[inline]
+pub fn ground_effect_gain(rotor_height_m: f32) -> f32 {
+    let z = rotor_height_m.max(GROUND_EFFECT_MIN_HEIGHT_M);
+    let z16 = 16.0 * z * z;
+    z16 / (z16 - ROTOR_RADIUS_M * ROTOR_RADIUS_M)
+}
+
+/// Downwash jet: Gaussian width at the upper drone [m]. The wake of a drone above is modelled as
+/// a self-similar round jet (Pope 2000, "Turbulent Flows", §5.1: Gaussian velocity profile whose
+/// width grows linearly with distance, momentum flux conserved): the jet carries the upper drone's
+/// thrust `T` as momentum flux, so `ρ w(r)² = T/(π s²) · exp(−r²/s²)` with
+/// `s = DOWNWASH_WIDTH0_M + DOWNWASH_SPREAD · Δz`. Each rotor disc of the drone below takes the
+/// momentum flux through it, `F = ρ w² A`, downward at the rotor: off-centre this also rolls or
+/// pitches the lower drone away from the jet axis. Width and spread are fitted to the
+/// downwash force on a Crazyflie below another one measured by Shi et al. 2020 ("Neural-Swarm:
+/// Decentralized close-proximity multirotor control using learned interactions", ICRA 2020,
+/// Fig. 3: about 10, 8, 6 and 4 g at 0.2, 0.3, 0.4 and 0.5 m; the fit gives 10.5, 7.6, 5.6, 4.2 g).
+/// Crazyswarm (Preiss et al. 2017, "Crazyswarm: A large nano-quadcopter swarm", ICRA) keeps drones
+/// out of a 0.3 m vertical ellipsoid radius for the same reason.
+pub const DOWNWASH_WIDTH0_M: f32 = 0.0265;
+/// Downwash jet: growth of the Gaussian width per metre below the upper drone [m/m] (fitted,
+/// see [`DOWNWASH_WIDTH0_M`]; a free round jet spreads at ≈ 0.08, a multirotor's four interacting
+/// rotor wakes mix faster).
+pub const DOWNWASH_SPREAD: f32 = 0.191;
+/// Downwash is computed for drones between this and [`DOWNWASH_MAX_DZ_M`] below another [m]
+/// (closer than this the two touch).
+pub const DOWNWASH_MIN_DZ_M: f32 = 0.05;
+/// Deepest a drone is taken to be in another's downwash [m] (there the model gives 2 % of the
+/// upper drone's thrust, 0.7 g for a 34 g drone).
+pub const DOWNWASH_MAX_DZ_M: f32 = 1.5;
+/// Horizontal reach of the downwash [m]: three jet widths at [`DOWNWASH_MAX_DZ_M`] plus an arm
+/// (beyond it the force is below `e⁻⁹` of the centreline value).
+pub const DOWNWASH_REACH_M: f32 =
+    3.0 * (DOWNWASH_WIDTH0_M + DOWNWASH_SPREAD * DOWNWASH_MAX_DZ_M) + ARM_MAX_M;
+
+/// Dryden turbulence length scale of the horizontal components [m]: MIL-HDBK-1797 (MIL-F-8785C)
+/// low-altitude form `L_u = L_v = h/(0.177 + 0.000823 h)^1.2` (h in ft) at h ≈ 1 m.
+pub const GUST_LENGTH_XY_M: f32 = 8.0;
+/// Dryden turbulence length scale of the vertical component [m]: `L_w = h` (MIL-HDBK-1797) at
+/// h ≈ 1 m.
+pub const GUST_LENGTH_Z_M: f32 = 1.0;
+/// Smallest airspeed the turbulence is advected with [m/s]: Dryden's correlation time is `L/V`,
+/// unbounded for a hovering drone in still air; indoor draughts move the air at ≈ 0.5 m/s.
+pub const GUST_MIN_AIRSPEED_M_S: f32 = 0.5;

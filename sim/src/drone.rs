@@ -9,8 +9,9 @@
 use crate::battery::Battery;
 use crate::config::{DroneSpawn, MOCAP_QUEUE_CAPACITY, WorldConfig};
 use crate::constants::*;
-use crate::motor::{body_torque_nm, lag_step, rotor_speed_rad_s, thrust_from_pwm_n};
+use crate::motor::{body_torque_arm_nm, lag_step, rotor_speed_rad_s, thrust_from_pwm_n};
 use crate::noise::Ziggurat;
+use crate::world::PlantTruth;
 use crate::{BoxObstacle, MassModel};
 use rand::Rng;
 use rand_core::SeedableRng;
@@ -26,12 +27,10 @@ use swarmdeck_protocol::localization::Localization;
 pub(crate) struct Env {
     pub dt_s: f32,
     pub tick_s: f32,
-    pub motor_keep: f32,
     pub power_coeff: f32,
     pub r_int_ohm: f32,
     pub electronics_a: f32,
     pub inv_capacity_as: f32,
-    pub inv_inertia: Vec3,
     pub gyro_noise: f32,
     pub accel_noise: f32,
     pub voltage_noise: f32,
@@ -50,6 +49,9 @@ pub(crate) struct Env {
     /// Mocap poses reach the firmware as CRTP ext-pose packets (bytes through
     /// [`CrtpDrone::receive`]) instead of directly.
     pub mocap_over_crtp: bool,
+    // --- plant and aerodynamics (issue 9) ---
+    /// Cheeseman–Bennett ground effect on.
+    pub ground_effect: bool,
 }
 
 impl Env {
@@ -64,7 +66,6 @@ impl Env {
         Self {
             dt_s: dt,
             tick_s: 1.0 / crate::config::FIRMWARE_HZ as f32,
-            motor_keep: libm::expf(-dt / c.plant.motor_tau_up_s.centre()),
             power_coeff: crate::motor::power_coefficient(
                 0.033,
                 c.battery.hover_current_a,
@@ -73,11 +74,6 @@ impl Env {
             r_int_ohm: c.battery.internal_resistance_ohm,
             electronics_a: c.battery.electronics_current_a,
             inv_capacity_as: 1.0 / (c.battery.capacity_mah * 3.6),
-            inv_inertia: Vec3::new(
-                1.0 / INERTIA_KG_M2.x,
-                1.0 / INERTIA_KG_M2.y,
-                1.0 / INERTIA_KG_M2.z,
-            ),
             gyro_noise: c.imu.gyro_noise_rad_s,
             accel_noise: c.imu.accel_noise_m_s2,
             voltage_noise: c.battery.voltage_noise_v,
@@ -94,6 +90,7 @@ impl Env {
             boxes: c.boxes.clone(),
             zig: Ziggurat::new(),
             mocap_over_crtp: false,
+            ground_effect: c.env.ground_effect,
         }
     }
 }
@@ -197,6 +194,33 @@ pub(crate) struct Drone {
     pub last_input: TickInput,
     pub events: Vec<(u64, Event)>,
     pub island: u32,
+    // --- plant truth and aerodynamics (issue 9) ---
+    /// This drone's drawn physical truth.
+    pub plant: PlantTruth,
+    inertia: Vec3,
+    inv_inertia: Vec3,
+    /// Motor lag factors `exp(−dt/τ)` speeding up and slowing down.
+    keep_up: f32,
+    keep_down: f32,
+    /// Roll/pitch torque arm `L·cos 45°` [m].
+    torque_arm_m: f32,
+    /// Rotor discs relative to the centre of mass, body frame [m], M1..M4.
+    rotor_b: [Vec3; 4],
+    /// Contacts are checked below this height of the centre of mass [m].
+    contact_reach_m: f32,
+    /// Height of the surface under the drone [m] (floor or a box top), refreshed every 10 ms.
+    pub ground_z_m: f32,
+    /// Gust velocity [m/s], world frame (Dryden state).
+    pub gust_m_s: Vec3,
+    /// Air velocity at the drone, mean wind plus gust [m/s], world frame, held between refreshes.
+    pub air_w: Vec3,
+    /// Downwash of the drones above [N], world frame, held between refreshes.
+    pub downwash_force_w: Vec3,
+    /// Torque of that downwash about the centre of mass [N·m], body frame.
+    pub downwash_torque_b: Vec3,
+    /// RNG stream of the gusts (apart from the sensors' stream: gusts on or off do not change
+    /// the sensor noise).
+    pub aero_rng: Xoshiro256PlusPlus,
 }
 
 /// Steps every island-free drone of `drones` through the plan, one drone at a time (its state
@@ -225,6 +249,44 @@ fn draw(rng: &mut Xoshiro256PlusPlus, d: crate::Draw) -> f32 {
         crate::Draw::Fixed(v) => v,
         crate::Draw::Uniform { min, max } if max > min => rng.random_range(min..=max),
         crate::Draw::Uniform { min, .. } => min,
+    }
+}
+
+/// Stream salts: each drone's plant draws and gusts come from their own streams.
+const PLANT_STREAM: u64 = 0x504C_414E_545F_5452; // "PLANT_TR"
+const AERO_STREAM: u64 = 0x4145_524F_5F47_5553; // "AERO_GUS"
+
+/// Draws drone `index`'s physical truth from `config.plant` on its own RNG stream (independent of
+/// thread count, of the other drones and of the sensor configuration).
+pub(crate) fn draw_plant(config: &WorldConfig, index: usize) -> PlantTruth {
+    let mut rng = drone_rng(config.seed ^ PLANT_STREAM, index);
+    let p = &config.plant;
+    let mass_kg = match p.mass {
+        MassModel::Fixed(kg) => kg,
+        MassModel::Uniform { min_kg, max_kg } => {
+            if max_kg > min_kg {
+                rng.random_range(min_kg..=max_kg)
+            } else {
+                min_kg
+            }
+        }
+    };
+    let thrust_scale = p.thrust_scale.map(|d| draw(&mut rng, d));
+    let inertia_scale = draw(&mut rng, p.inertia_scale);
+    let motor_tau_up_s = draw(&mut rng, p.motor_tau_up_s);
+    let motor_tau_down_s = draw(&mut rng, p.motor_tau_down_s);
+    let torque_per_thrust_m = draw(&mut rng, p.torque_per_thrust_m);
+    let [cx, cy, cz] = p.com_offset_m.map(|d| draw(&mut rng, d));
+    let arm_length_m = draw(&mut rng, p.arm_length_m);
+    PlantTruth {
+        mass_kg,
+        inertia_kg_m2: INERTIA_KG_M2 * inertia_scale,
+        motor_tau_up_s,
+        motor_tau_down_s,
+        thrust_scale,
+        torque_per_thrust_m,
+        com_offset_m: Vec3::new(cx, cy, cz),
+        arm_length_m,
     }
 }
 
@@ -319,17 +381,8 @@ fn clamp3(v: Vec3, limit: f32) -> Vec3 {
 impl Drone {
     pub fn new(config: &WorldConfig, spawn: &DroneSpawn, index: usize) -> Self {
         let mut rng = drone_rng(config.seed, index);
-        let mass_kg = match config.plant.mass {
-            MassModel::Fixed(kg) => kg,
-            MassModel::Uniform { min_kg, max_kg } => {
-                if max_kg > min_kg {
-                    rng.random_range(min_kg..=max_kg)
-                } else {
-                    min_kg
-                }
-            }
-        };
-        let thrust_gain = config.plant.thrust_scale.map(|d| draw(&mut rng, d));
+        let plant = draw_plant(config, index);
+        let (mass_kg, thrust_gain) = (plant.mass_kg, plant.thrust_scale);
         let gb = config.imu.gyro_bias_max_rad_s;
         let gyro_bias = Vec3::new(
             uniform_sym(&mut rng, gb),
@@ -395,7 +448,73 @@ impl Drone {
             last_input: TickInput::default(),
             events: Vec::new(),
             island: NO_ISLAND,
+            plant,
+            inertia: plant.inertia_kg_m2,
+            inv_inertia: Vec3::new(
+                1.0 / plant.inertia_kg_m2.x,
+                1.0 / plant.inertia_kg_m2.y,
+                1.0 / plant.inertia_kg_m2.z,
+            ),
+            keep_up: libm::expf(-1.0 / (config.physics_hz as f32 * plant.motor_tau_up_s)),
+            keep_down: libm::expf(-1.0 / (config.physics_hz as f32 * plant.motor_tau_down_s)),
+            torque_arm_m: plant.arm_length_m * core::f32::consts::FRAC_1_SQRT_2,
+            rotor_b: rotor_positions_b(&plant),
+            contact_reach_m: FOOT_REACH_M + 1e-3 + plant.com_offset_m.norm(),
+            ground_z_m: 0.0,
+            gust_m_s: Vec3::ZERO,
+            air_w: config.env.wind_m_s,
+            downwash_force_w: Vec3::ZERO,
+            downwash_torque_b: Vec3::ZERO,
+            aero_rng: drone_rng(config.seed ^ AERO_STREAM, index),
         }
+    }
+
+    /// Total thrust of the latest step [N].
+    pub fn thrust_total_n(&self) -> f32 {
+        self.thrust_total_n
+    }
+
+    /// Rotor disc centres relative to the centre of mass, body frame [m], M1..M4.
+    pub fn rotor_positions_b(&self) -> &[Vec3; 4] {
+        &self.rotor_b
+    }
+
+    /// One Dryden gust step of `dt_s` [s] (first-order shaping filter per axis, exact
+    /// discretisation; correlation time `L/V` with `V` the airspeed, at least
+    /// [`GUST_MIN_AIRSPEED_M_S`]), then the held air velocity `mean + gust`. `start`: draw the
+    /// gust from its stationary distribution instead.
+    pub fn update_gust(
+        &mut self,
+        zig: &Ziggurat,
+        mean_w: Vec3,
+        sigma: f32,
+        dt_s: f32,
+        start: bool,
+    ) {
+        if sigma <= 0.0 {
+            self.gust_m_s = Vec3::ZERO;
+            self.air_w = mean_w;
+            return;
+        }
+        let (a, b) = zig.pair(&mut self.aero_rng);
+        let (c, _) = zig.pair(&mut self.aero_rng);
+        let n = Vec3::new(a, b, c);
+        if start {
+            self.gust_m_s = n * sigma;
+        } else {
+            let v = (mean_w - self.vel).norm().max(GUST_MIN_AIRSPEED_M_S);
+            let kxy = libm::expf(-dt_s * v / GUST_LENGTH_XY_M);
+            let kz = libm::expf(-dt_s * v / GUST_LENGTH_Z_M);
+            let sxy = sigma * libm::sqrtf(1.0 - kxy * kxy);
+            let sz = sigma * libm::sqrtf(1.0 - kz * kz);
+            let g = self.gust_m_s;
+            self.gust_m_s = Vec3::new(
+                g.x * kxy + n.x * sxy,
+                g.y * kxy + n.y * sxy,
+                g.z * kz + n.z * sz,
+            );
+        }
+        self.air_w = mean_w + self.gust_m_s;
     }
 
     /// Steps this (island-free) drone through a whole plan.
@@ -596,25 +715,42 @@ impl Drone {
             .zip(&self.motor_target)
             .zip(thrust.iter_mut().zip(&self.thrust_gain))
         {
-            let s = lag_step(*state, target, env.motor_keep);
+            // Asymmetric lag: τ_up while the rotor speeds up, τ_down while it slows.
+            let keep = if target > *state {
+                self.keep_up
+            } else {
+                self.keep_down
+            };
+            let s = lag_step(*state, target, keep);
             *state = s;
             *t = gain * thrust_from_pwm_n(s);
             speed_sum += rotor_speed_rad_s(s);
         }
+        // Ground effect: only near a surface (the refresh keeps the surface height).
+        if env.ground_effect && self.pos.z - self.ground_z_m < GROUND_EFFECT_MAX_HEIGHT_M {
+            self.ground_effect(q, &mut thrust);
+        }
         self.thrust_n = thrust;
         let thrust_total = thrust[0] + thrust[1] + thrust[2] + thrust[3];
-        let [tx, ty, tz] = body_torque_nm(&thrust);
-        let mut torque_b = Vec3::new(tx, ty, tz);
+        let c = self.plant.com_offset_m;
+        let [tx, ty, tz] = body_torque_arm_nm(
+            &thrust,
+            self.torque_arm_m,
+            self.plant.torque_per_thrust_m,
+            (c.x, c.y),
+        );
+        let mut torque_b = Vec3::new(tx, ty, tz) + self.downwash_torque_b;
 
         // Non-gravity forces other than thrust [N], world frame.
-        let mut f_other = env.wind_force_n + ext_w;
+        let mut f_other = env.wind_force_n + ext_w + self.downwash_force_w;
         // Body z axis in the world (thrust direction).
         let z_body = q.z_axis();
         if env.aero_drag && speed_sum > 0.0 {
             // gym-pybullet-drones rotor drag, in body axes: F_b = −Σω · diag(k_xy, k_xy, k_z) v_b.
             // In the world frame that matrix is `k_xy·I + (k_z − k_xy)·z zᵀ` with z the body z
             // axis: the same force without rotating v in and F out.
-            let v = self.vel;
+            // Air velocity relative to the drone: the wind acts through the rotor drag.
+            let v = self.vel - self.air_w;
             let f = v * DRAG_COEFF_XY + z_body * ((DRAG_COEFF_Z - DRAG_COEFF_XY) * z_body.dot(v));
             f_other += f * (-speed_sum);
         }
@@ -630,7 +766,7 @@ impl Drone {
         self.box_contact = None;
         self.contact_normal_n = 0.0;
         self.contact_force_w = Vec3::ZERO;
-        if self.pos.z < FOOT_REACH_M + 1e-3 || self.near_box {
+        if self.pos.z < self.contact_reach_m || self.near_box {
             let (f, tau_w) = self.surface_contacts(env, step);
             self.contact_force_w = f;
             f_other += f;
@@ -638,8 +774,8 @@ impl Drone {
         }
 
         // Rotation: J ω̇ = (J ω) × ω + τ, semi-implicit; exact quaternion step with the new ω.
-        let jw = self.omega.mul_elem(INERTIA_KG_M2);
-        let omega_dot = (jw.cross(self.omega) + torque_b).mul_elem(env.inv_inertia);
+        let jw = self.omega.mul_elem(self.inertia);
+        let omega_dot = (jw.cross(self.omega) + torque_b).mul_elem(self.inv_inertia);
         let omega = flush_tiny(guard_norm(
             self.omega + omega_dot * dt,
             BODY_RATE_GUARD_RAD_S,
@@ -690,6 +826,10 @@ impl Drone {
             1.0 - 2.0 * (x * x + y * y),
         );
         let omega_w = c0 * self.omega.x + c1 * self.omega.y + c2 * self.omega.z;
+        // Contact points are fixed to the frame; their arms are taken about the true centre of
+        // mass.
+        let com = self.plant.com_offset_m;
+        let com_w = c0 * com.x + c1 * com.y + c2 * com.z;
         let mut force = Vec3::ZERO;
         let mut torque = Vec3::ZERO;
         // Top points only when tilted past 70° (body z·world z < cos 70°).
@@ -699,7 +839,7 @@ impl Drone {
             &FOOT_POINTS_BODY_M
         };
         for &foot in points {
-            let r = c0 * foot.x + c1 * foot.y + c2 * foot.z;
+            let r = c0 * foot.x + c1 * foot.y + c2 * foot.z - com_w;
             let p = self.pos + r;
             if p.z < 0.0 {
                 let v = self.vel + omega_w.cross(r);
@@ -728,6 +868,26 @@ impl Drone {
         (force, torque)
     }
 
+    /// Cheeseman–Bennett gain on each rotor's thrust from its height above the surface below
+    /// (the floor or the box top the refresh found). Not for a drone tilted past 60°.
+    #[inline(never)]
+    fn ground_effect(&self, q: Quat, thrust: &mut [f32; 4]) {
+        let Quat { w, x, y, z } = q;
+        // Third row of the rotation matrix: world z of body vectors.
+        let row = Vec3::new(
+            2.0 * (x * z - w * y),
+            2.0 * (y * z + w * x),
+            1.0 - 2.0 * (x * x + y * y),
+        );
+        if row.z < 0.5 {
+            return;
+        }
+        let h = self.pos.z - self.ground_z_m;
+        for (t, r) in thrust.iter_mut().zip(&self.rotor_b) {
+            *t *= ground_effect_gain(h + row.dot(*r));
+        }
+    }
+
     /// Force on one foot [N]: normal spring-damper (never pulling), friction damper capped at `μN`.
     #[inline]
     fn foot_force(&mut self, n: Vec3, depth: f32, v: Vec3) -> Vec3 {
@@ -747,6 +907,15 @@ impl Drone {
         }
         n * f_n + ft
     }
+}
+
+/// Rotor disc centres relative to the true centre of mass, body frame [m], M1 front-right
+/// (+x, −y), M2 back-right, M3 back-left, M4 front-left, at `L·cos 45°` along x and y.
+fn rotor_positions_b(p: &PlantTruth) -> [Vec3; 4] {
+    let a = p.arm_length_m * core::f32::consts::FRAC_1_SQRT_2;
+    let c = p.com_offset_m;
+    [(1.0, -1.0), (-1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)]
+        .map(|(sx, sy)| Vec3::new(sx * a - c.x, sy * a - c.y, ROTOR_HEIGHT_BODY_M - c.z))
 }
 
 /// If `p` is inside box `b`: the outward normal of the face of least penetration and the depth.
@@ -806,6 +975,55 @@ mod tests {
             .prop_filter_map("non-degenerate", |(w, x, y, z)| {
                 Quat::new(w, x, y, z).try_normalize()
             })
+    }
+
+    /// Standard deviation and autocorrelation at `lag` samples of a series.
+    fn stats(x: &[f32], lag: usize) -> (f64, f64) {
+        let n = x.len() as f64;
+        let mean = x.iter().map(|&v| f64::from(v)).sum::<f64>() / n;
+        let var = x
+            .iter()
+            .map(|&v| (f64::from(v) - mean).powi(2))
+            .sum::<f64>()
+            / n;
+        let cov = x
+            .iter()
+            .zip(&x[lag..])
+            .map(|(&a, &b)| (f64::from(a) - mean) * (f64::from(b) - mean))
+            .sum::<f64>()
+            / (n - lag as f64);
+        (var.sqrt(), cov / var)
+    }
+
+    #[test]
+    fn gusts_have_the_dryden_variance_and_correlation_time() {
+        let mut config = WorldConfig::default();
+        let sigma = 0.5;
+        let wind = Vec3::new(2.0, 0.0, 0.0);
+        config.env.gust_m_s = sigma;
+        let mut d = Drone::new(&config, &DroneSpawn::on_ground(0.0, 0.0), 0);
+        let zig = Ziggurat::new();
+        let dt = 0.01;
+        d.update_gust(&zig, wind, sigma, dt, true);
+        let (mut gx, mut gz) = (Vec::new(), Vec::new());
+        for _ in 0..400_000 {
+            d.update_gust(&zig, wind, sigma, dt, false);
+            gx.push(d.gust_m_s.x);
+            gz.push(d.gust_m_s.z);
+            assert_eq!(d.air_w, wind + d.gust_m_s);
+        }
+        // At rest in a 2 m/s wind: correlation times L/V = 4 s (x, y) and 0.5 s (z); the
+        // first-order Dryden autocorrelation at one correlation time is 1/e.
+        let (sx, rx) = stats(&gx, (GUST_LENGTH_XY_M / 2.0 / dt) as usize);
+        let (sz, rz) = stats(&gz, (GUST_LENGTH_Z_M / 2.0 / dt) as usize);
+        let e1 = (-1.0f64).exp();
+        assert!((sx / 0.5 - 1.0).abs() < 0.08, "σx {sx}");
+        assert!((sz / 0.5 - 1.0).abs() < 0.03, "σz {sz}");
+        assert!((rx - e1).abs() < 0.08, "ρx {rx}");
+        assert!((rz - e1).abs() < 0.04, "ρz {rz}");
+        // No gusts: the mean wind exactly.
+        d.update_gust(&zig, wind, 0.0, dt, false);
+        assert_eq!((d.gust_m_s, d.air_w), (Vec3::ZERO, wind));
     }
 
     proptest! {

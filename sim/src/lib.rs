@@ -58,4 +58,4 @@ pub use config::{
     BatteryConfig, BoxObstacle, ConfigError, Draw, DroneSpawn, EnvConfig, ImuConfig, LinkConfig,
     MassModel, MocapConfig, PlantConfig, WorldConfig, rest_height_m,
 };
-pub use world::{CrtpReceiveError, GroundTruth, MocapLink, Push, World};
+pub use world::{CrtpReceiveError, GroundTruth, MocapLink, PlantTruth, Push, World};

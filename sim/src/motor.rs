@@ -54,6 +54,20 @@ pub fn body_torque_nm(t: &[f32; 4]) -> [f32; 3] {
     ]
 }
 
+/// Body torque `(τx, τy, τz)` [N·m] of motor thrusts M1..M4 about the true centre of mass: motors
+/// at `±arm_m` [m] along body x and y (`arm_m = L·cos 45°`), yaw torque `k·(−T1 + T2 − T3 + T4)`
+/// with `k` [m], centre of mass offset `com_xy_m` [m] from the geometric centre (body x, y): each
+/// thrust acts at its motor's position minus that offset.
+#[inline]
+pub fn body_torque_arm_nm(t: &[f32; 4], arm_m: f32, k_m: f32, com_xy_m: (f32, f32)) -> [f32; 3] {
+    let total = t[0] + t[1] + t[2] + t[3];
+    [
+        (-t[0] - t[1] + t[2] + t[3]) * arm_m - com_xy_m.1 * total,
+        (-t[0] + t[1] + t[2] - t[3]) * arm_m + com_xy_m.0 * total,
+        (-t[0] + t[1] - t[2] + t[3]) * k_m,
+    ]
+}
+
 /// Motor electrical power coefficient `c` in `P = c·T^1.5` [W/N^1.5], calibrated so that a
 /// `mass_kg` hover at 3.7 V draws `hover_current_a` in total, `electronics_a` of it for the
 /// electronics. Momentum theory gives ideal rotor power ∝ `T^1.5`.
@@ -87,6 +101,27 @@ mod tests {
         assert!(ty > 0.0 && tx.abs() < 1e-9);
         let [_, _, tz] = body_torque_nm(&[0.0, 0.1, 0.0, 0.1]);
         assert!((tz - 0.2 * TORQUE_PER_THRUST_M).abs() < 1e-9);
+    }
+
+    #[test]
+    fn torques_about_an_offset_centre_of_mass() {
+        let t = [0.08; 4];
+        let [tx, ty, tz] = body_torque_arm_nm(&t, 0.03, 0.006, (0.0, 0.0));
+        assert!(tx.abs() < 1e-9 && ty.abs() < 1e-9 && tz.abs() < 1e-9);
+        // CoM 1 mm forward: the thrusts act behind it and pitch the nose down (+τy).
+        let [tx, ty, _] = body_torque_arm_nm(&t, 0.03, 0.006, (0.001, 0.0));
+        assert!(tx.abs() < 1e-9 && (ty - 0.001 * 0.32).abs() < 1e-7);
+        let [tx, ty, _] = body_torque_arm_nm(&t, 0.03, 0.006, (0.0, 0.001));
+        assert!((tx + 0.001 * 0.32).abs() < 1e-7 && ty.abs() < 1e-9);
+        assert_eq!(
+            body_torque_arm_nm(
+                &[0.1, 0.0, 0.05, 0.0],
+                TORQUE_ARM_M,
+                TORQUE_PER_THRUST_M,
+                (0.0, 0.0)
+            ),
+            body_torque_nm(&[0.1, 0.0, 0.05, 0.0])
+        );
     }
 
     #[test]

@@ -8,7 +8,10 @@
 
 use crate::broadphase::{BroadPhase, Islands};
 use crate::config::{ConfigError, DroneSpawn, FIRMWARE_HZ, WorldConfig, check};
-use crate::constants::DRONE_RADIUS_M;
+use crate::constants::{
+    DOWNWASH_MAX_DZ_M, DOWNWASH_MIN_DZ_M, DOWNWASH_REACH_M, DOWNWASH_SPREAD, DOWNWASH_WIDTH0_M,
+    DRONE_RADIUS_M, ROTOR_RADIUS_M,
+};
 use crate::drone::{Drone, Env, NO_ISLAND, PushProfile, StepPlan, pair_force, run_solo};
 use rayon::prelude::*;
 use swarmdeck_firmware::crtp::{CrtpDrone, CrtpError};
@@ -76,6 +79,28 @@ pub struct GroundTruth {
     pub mass_kg: f32,
 }
 
+/// The physical truth drawn for one drone from [`crate::PlantConfig`] (the controller never sees
+/// it; it flies on its own nominal `swarmdeck_firmware::Params`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlantTruth {
+    /// Mass [kg].
+    pub mass_kg: f32,
+    /// Inertia diagonal `(Jxx, Jyy, Jzz)` about the centre of mass [kg·m²], body frame.
+    pub inertia_kg_m2: Vec3,
+    /// Motor time constant while a rotor speeds up [s].
+    pub motor_tau_up_s: f32,
+    /// Motor time constant while a rotor slows down [s].
+    pub motor_tau_down_s: f32,
+    /// Thrust of motors M1..M4 as a multiple of Förster's fit [-].
+    pub thrust_scale: [f32; 4],
+    /// Rotor drag torque per thrust [m].
+    pub torque_per_thrust_m: f32,
+    /// Centre of mass relative to the geometric centre [m], body frame.
+    pub com_offset_m: Vec3,
+    /// Centre-to-motor distance L [m].
+    pub arm_length_m: f32,
+}
+
 /// How the simulated motion-capture system's poses reach the drones.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum MocapLink {
@@ -113,6 +138,8 @@ pub struct World {
     islands: Islands,
     pool: Option<rayon::ThreadPool>,
     threads: usize,
+    /// Downwash neighbour query: `(cell x, cell y, drone)` sorted, reused every refresh.
+    columns: Vec<(i32, i32, u32)>,
 }
 
 impl core::fmt::Debug for World {
@@ -133,13 +160,23 @@ impl World {
         for s in spawns {
             s.validate()?;
         }
-        let drones = spawns
+        let mut drones: Vec<Drone> = spawns
             .iter()
             .enumerate()
             .map(|(i, s)| Drone::new(&config, s, i))
             .collect();
+        let env = Env::new(&config);
+        for d in &mut drones {
+            d.update_gust(
+                &env.zig,
+                config.env.wind_m_s,
+                config.env.gust_m_s,
+                0.0,
+                true,
+            );
+        }
         Ok(Self {
-            env: Env::new(&config),
+            env,
             fw_div: config.physics_hz / FIRMWARE_HZ,
             mocap_div: config.physics_hz / config.mocap.rate_hz,
             config,
@@ -149,7 +186,27 @@ impl World {
             islands: Islands::default(),
             pool: None,
             threads: 1,
+            columns: Vec::new(),
         })
+    }
+
+    /// The physical truth drawn for drone `i`.
+    pub fn plant_truth(&self, i: usize) -> Option<PlantTruth> {
+        self.drones.get(i).map(|d| d.plant)
+    }
+
+    /// The downwash of the drones above on drone `i`, held since the latest 10 ms refresh:
+    /// force [N] (world frame) and torque about its centre of mass [N·m] (body frame).
+    pub fn downwash(&self, i: usize) -> Option<(Vec3, Vec3)> {
+        self.drones
+            .get(i)
+            .map(|d| (d.downwash_force_w, d.downwash_torque_b))
+    }
+
+    /// Drone `i`'s air velocity (mean wind plus its gust) [m/s], world frame, held since the
+    /// latest 10 ms refresh.
+    pub fn air_velocity(&self, i: usize) -> Option<Vec3> {
+        self.drones.get(i).map(|d| d.air_w)
     }
 
     /// The configuration the world was built with.
@@ -403,6 +460,7 @@ impl World {
             let phase = self.step % window;
             if phase == 0 {
                 self.update_islands();
+                self.update_aero();
             }
             let len = left.min(window - phase).min(64);
             self.run_segment(len as u32);
@@ -443,6 +501,108 @@ impl World {
             let range = self.islands.starts[i] as usize..self.islands.starts[i + 1] as usize;
             for &m in &self.islands.members[range] {
                 self.drones[m as usize].island = i as u32;
+            }
+        }
+    }
+
+    /// At each broad-phase refresh: the surface under each drone (ground effect), the gusts, and
+    /// the downwash, all held until the next refresh. Serial and in index order: the result does
+    /// not depend on the thread count.
+    fn update_aero(&mut self) {
+        let dt_s = BROADPHASE_TICKS as f32 / FIRMWARE_HZ as f32;
+        let boxes = &self.env.boxes;
+        let env_c = &self.config.env;
+        for d in &mut self.drones {
+            // Highest floor or box top under the centre of mass and below it.
+            let mut ground = 0.0f32;
+            for b in boxes {
+                let p = d.pos;
+                let over = p.x > b.min_m.x && p.x < b.max_m.x && p.y > b.min_m.y && p.y < b.max_m.y;
+                if over && b.max_m.z <= p.z && b.max_m.z > ground {
+                    ground = b.max_m.z;
+                }
+            }
+            d.ground_z_m = ground;
+            if env_c.gust_m_s > 0.0 {
+                d.update_gust(&self.env.zig, env_c.wind_m_s, env_c.gust_m_s, dt_s, false);
+            }
+        }
+        if env_c.downwash {
+            self.update_downwash();
+        }
+    }
+
+    /// Downwash of every drone on the drones below it (model: [`DOWNWASH_WIDTH0_M`]), from a
+    /// vertical-column query on a horizontal grid of cell size [`DOWNWASH_REACH_M`].
+    fn update_downwash(&mut self) {
+        for d in &mut self.drones {
+            d.downwash_force_w = Vec3::ZERO;
+            d.downwash_torque_b = Vec3::ZERO;
+        }
+        if self.drones.len() < 2 {
+            return;
+        }
+        let inv_cell = 1.0 / DOWNWASH_REACH_M;
+        let cell = |p: Vec3| {
+            (
+                (p.x * inv_cell).floor().clamp(-1e9, 1e9) as i32,
+                (p.y * inv_cell).floor().clamp(-1e9, 1e9) as i32,
+            )
+        };
+        self.columns.clear();
+        for (i, d) in self.drones.iter().enumerate() {
+            let (cx, cy) = cell(d.pos);
+            self.columns.push((cx, cy, i as u32));
+        }
+        self.columns.sort_unstable();
+        let rotor_area = core::f32::consts::PI * ROTOR_RADIUS_M * ROTOR_RADIUS_M;
+        for j in 0..self.drones.len() {
+            let lower = &self.drones[j];
+            let (pj, qj) = (lower.pos, lower.world_from_body);
+            let (cx, cy) = cell(pj);
+            let rotors_w = lower.rotor_positions_b().map(|r| qj.rotate(r));
+            let (mut force, mut torque_w) = (0.0f32, Vec3::ZERO);
+            let mut any = false;
+            for gx in cx.saturating_sub(1)..=cx.saturating_add(1) {
+                let lo = self
+                    .columns
+                    .partition_point(|&(x, y, _)| (x, y) < (gx, cy.saturating_sub(1)));
+                for &(x, y, i) in &self.columns[lo..] {
+                    if x != gx || y > cy.saturating_add(1) {
+                        break;
+                    }
+                    let upper = &self.drones[i as usize];
+                    let d = upper.pos - pj;
+                    if !(DOWNWASH_MIN_DZ_M..=DOWNWASH_MAX_DZ_M).contains(&d.z) {
+                        continue;
+                    }
+                    let t = upper.thrust_total_n();
+                    if t <= 0.0 {
+                        continue;
+                    }
+                    let s = DOWNWASH_WIDTH0_M + DOWNWASH_SPREAD * d.z;
+                    let reach = 3.0 * s + 0.05;
+                    if d.x * d.x + d.y * d.y > reach * reach {
+                        continue;
+                    }
+                    let inv_s2 = 1.0 / (s * s);
+                    // Momentum flux through each rotor disc: T·A/(π s²)·exp(−r²/s²).
+                    let peak = t * rotor_area * inv_s2 * core::f32::consts::FRAC_1_PI;
+                    for r in &rotors_w {
+                        let dx = pj.x + r.x - upper.pos.x;
+                        let dy = pj.y + r.y - upper.pos.y;
+                        let f = peak * libm::expf(-(dx * dx + dy * dy) * inv_s2);
+                        force += f;
+                        // r × (0, 0, −f)
+                        torque_w += Vec3::new(-r.y * f, r.x * f, 0.0);
+                    }
+                    any = true;
+                }
+            }
+            if any {
+                let d = &mut self.drones[j];
+                d.downwash_force_w = Vec3::new(0.0, 0.0, -force);
+                d.downwash_torque_b = d.world_from_body.inverse_rotate(torque_w);
             }
         }
     }
