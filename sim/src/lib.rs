@@ -14,14 +14,30 @@
 //! - **Step rate.** 1 kHz by default (2, 4, … kHz allowed, any multiple of 500 Hz): two physics
 //!   steps per firmware tick, so the held PWM is integrated at twice the control rate; the
 //!   stiffest modes are the contact springs (`ω_n·dt` = 0.15 for 150 rad/s, rocking on the feet
-//!   ≈ 0.23), far inside the stability limit of semi-implicit Euler; the motor lag (30 ms) and
+//!   ≈ 0.23), far inside the stability limit of semi-implicit Euler; the motor lag (15–65 ms) and
 //!   the attitude loop (≈ 8–20 rad/s) are resolved with errors well under 1 %.
+//! - **Plant truth.** Each drone draws its own mass, inertia (× Förster's diagonal), motor
+//!   time constants up and down, per-motor thrust scale, torque per thrust, centre-of-mass
+//!   offset and arm length from [`PlantConfig`] on its own RNG stream; the defaults span the
+//!   published Crazyflie 2.x figures (`docs/simulated-plant.md`), the controller keeps its nominal
+//!   values. [`World::plant_truth`] returns the draw; [`PlantConfig::nominal`] is the controller's
+//!   own model.
 //! - **Rigid body.** `m p̈ = −m g e3 + R (T e3) + f`, `J ω̇ = (J ω) × ω + τ + d`, semi-implicit
-//!   Euler for ω, v, p and an exact exponential-map step of the attitude.
-//! - **Motors.** First-order lag of the effective PWM `pwm·V_bat/3.7` (∝ rotor speed), Förster's
-//!   thrust and speed fits, ±3 % gain spread, yaw torque `k·T`.
-//! - **Drag.** Rotor-induced drag of gym-pybullet-drones (`F = −k ⊙ v_body · Σω`, coefficients
-//!   from Förster 2015).
+//!   Euler for ω, v, p and an exact exponential-map step of the attitude; thrust torques about
+//!   the true centre of mass (motor positions `L·cos 45°` minus the offset).
+//! - **Motors.** Asymmetric first-order lag (τ_up speeding up, τ_down slowing down) of the
+//!   effective PWM `pwm·V_bat/3.7` (∝ rotor speed), Förster's thrust and speed fits times the
+//!   drone's thrust scale, yaw torque `k·T`.
+//! - **Ground effect.** Cheeseman–Bennett `1/(1 − (R/4z)²)` per rotor over the floor or a box top,
+//!   held at `z = R/2`, computed only below 0.3 m.
+//! - **Downwash.** The wake of a drone above as a spreading Gaussian jet carrying its thrust as
+//!   momentum flux, fitted to the Neural-Swarm measurements (Shi et al. 2020); force and torque on
+//!   each rotor disc of the drone below, from a vertical-column neighbour query at each 10 ms
+//!   refresh, held until the next.
+//! - **Wind.** Mean wind plus first-order Dryden gusts per drone (MIL-HDBK-1797 length scales),
+//!   updated at the 10 ms refresh from the drone's own stream.
+//! - **Drag.** Rotor-induced drag of gym-pybullet-drones (`F = −k ⊙ v_rel,body · Σω`, coefficients
+//!   from Förster 2015) on the air velocity relative to the drone.
 //! - **Battery.** 1S LiPo: open-circuit curve of the stock firmware, internal resistance, constant
 //!   power load `∝ T^1.5` calibrated to 2.1 A at a 0.033 kg hover.
 //! - **Sensors.** IMU at each tick (bias, white noise, BMI088 ranges; the accelerometer reads the
