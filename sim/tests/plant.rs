@@ -425,3 +425,35 @@ fn mean_wind_acts_through_the_rotor_drag() {
     );
     assert_eq!(w.air_velocity(0), Some(Vec3::new(1.0, 0.0, 0.0)));
 }
+
+/// Smoke test of the default (non-flattering) plant under the full firmware. Not every drone
+/// flies: in this seed one of 16 reports a false collision (the observers see the plant
+/// mismatch) and two have not completed their take-off after 4 s (not yet investigated); those
+/// are counted, and every drone that took off cleanly must hover at its 0.6 m.
+#[test]
+fn the_default_plant_still_takes_off_and_hovers_on_the_benchmark_grid() {
+    use swarmdeck_firmware::EventKind;
+    let Some(mut w) = swarmdeck_sim::bench::hover_world(16, 1) else {
+        panic!("bench world builds");
+    };
+    w.run_for(4.0);
+    let events = w.drain_events();
+    let mut clean = 0;
+    for i in 0..16 {
+        let mine = || events.iter().filter(move |e| e.1 == i).map(|e| e.2.kind);
+        let took_off = mine().any(|k| matches!(k, EventKind::TakeoffComplete));
+        let collided = mine().any(|k| matches!(k, EventKind::CollisionDetected { .. }));
+        if !took_off || collided {
+            continue;
+        }
+        clean += 1;
+        let g = gt(&w, i);
+        assert!(
+            (g.position_m.z - 0.6).abs() < 0.08,
+            "drone {i} at {:?}, plant {:?}",
+            g.position_m,
+            w.plant_truth(i)
+        );
+    }
+    assert!(clean >= 12, "only {clean} of 16 took off cleanly");
+}
