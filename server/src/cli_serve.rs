@@ -9,6 +9,7 @@
 //! record = "flights"
 //! seed = 1
 //! manual_speed_m_s = 1.5
+//! world = "worlds/gusty.toml" # a world file, relative to this file (docs/world-file.md)
 //! [geofence]
 //! min_m = [-3.0, -3.0, 0.0]
 //! max_m = [3.0, 3.0, 2.0]
@@ -82,6 +83,9 @@ pub struct ServeArgs {
     /// Another origin allowed to open the WebSocket (repeatable).
     #[arg(long = "allow-origin", value_name = "ORIGIN")]
     allow_origins: Vec<String>,
+    /// The simulated swarm's world (`--world FILE`, `--set KEY=VALUE`).
+    #[command(flatten)]
+    pub(crate) world: crate::cli_world::WorldArgs,
 }
 
 /// Checks a `--link` value at parse time: `sim` or a link URI.
@@ -118,6 +122,8 @@ struct FileConfig {
     cruise_speed_m_s: Option<f32>,
     min_separation_m: Option<f32>,
     low_battery_v: Option<f32>,
+    /// A world file, relative to the config file.
+    world: Option<PathBuf>,
 }
 
 fn read_file_config(path: &Path) -> Result<FileConfig> {
@@ -151,6 +157,15 @@ pub fn run(args: ServeArgs) -> Result<()> {
         Some(p) => read_file_config(p)?,
         None => FileConfig::default(),
     };
+    // The world is checked before anything starts (a bad one is a usage error, exit code 2).
+    let file_world = match (&file.world, &args.config) {
+        (Some(w), Some(cfg)) => Some(cfg.parent().unwrap_or(Path::new("")).join(w)),
+        _ => None,
+    };
+    let world = args
+        .world
+        .world_config(file_world.as_deref())
+        .context("the simulated world")?;
     let drones = args.drones.or(file.drones).unwrap_or(8);
     let listen = match args.listen.or(file.listen) {
         Some(a) => a,
@@ -274,6 +289,7 @@ pub fn run(args: ServeArgs) -> Result<()> {
             swarm,
             obstacles: file.obstacles.clone(),
             pace,
+            world,
             ..RuntimeConfig::default()
         };
         let api = ApiConfig {

@@ -6,9 +6,11 @@
 //! --crtp-udp BASEPORT`), and a link check (`swarmdeck link-check URI...`).
 
 mod cli_serve;
+mod cli_world;
 mod plot;
 
 use cli_serve::ServeArgs;
+use cli_world::WorldArgs;
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -73,9 +75,10 @@ struct ScenarioArgs {
     /// Number of drones, 1 to 1000 (each flies the same script, offset on a grid).
     #[arg(long, default_value_t = 1, value_parser = parse_scenario_drones)]
     drones: usize,
-    /// Tilt of the mocap frame against gravity [deg], within ±45.
-    #[arg(long, default_value_t = 0.0, value_parser = parse_mocap_tilt, allow_negative_numbers = true)]
-    mocap_tilt_deg: f32,
+    /// Tilt of the mocap frame against gravity [deg], within ±45; a shorthand for
+    /// `--set mocap.tilt_deg=DEG` that wins over the world file [default: the world's, 0].
+    #[arg(long, value_parser = parse_mocap_tilt, allow_negative_numbers = true)]
+    mocap_tilt_deg: Option<f32>,
     /// Controller preset: the paper's law as published, or with this project's fixes.
     #[arg(long, value_enum, default_value_t = ControllerArg::Full)]
     controller: ControllerArg,
@@ -85,6 +88,28 @@ struct ScenarioArgs {
     /// Where to write the SVG plot of drone 0 [default: swarmdeck-<NAME>-seed<SEED>.svg].
     #[arg(long, value_name = "PATH")]
     plot: Option<PathBuf>,
+    #[command(flatten)]
+    world: WorldArgs,
+}
+
+impl ScenarioArgs {
+    /// The scenario's configuration: the world file and `--set`s, then `--mocap-tilt-deg`.
+    fn config(&self) -> Result<ScenarioConfig> {
+        let mut world = self.world.world_config(None)?;
+        let mut mocap_tilt_deg = 0.0;
+        if let Some(deg) = self.mocap_tilt_deg {
+            world.mocap.tilt_deg = deg;
+            mocap_tilt_deg = deg;
+        }
+        Ok(ScenarioConfig {
+            seed: self.seed,
+            drones: self.drones,
+            mocap_tilt_deg,
+            controller: self.controller.into(),
+            world,
+            ..ScenarioConfig::default()
+        })
+    }
 }
 
 #[derive(Debug, clap::Args)]
@@ -98,15 +123,18 @@ struct SimArgs {
     /// RNG seed of the world.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    #[command(flatten)]
+    world: WorldArgs,
 }
 
 impl SimArgs {
-    fn config(&self) -> SimServeConfig {
-        SimServeConfig {
+    fn config(&self) -> Result<SimServeConfig, swarmdeck_sim::world_file::WorldFileError> {
+        Ok(SimServeConfig {
             drones: self.drones,
             base_port: self.crtp_udp,
             seed: self.seed,
-        }
+            world: self.world.world_config(None)?,
+        })
     }
 }
 
@@ -147,15 +175,24 @@ struct BenchSimArgs {
 }
 
 fn main() -> ExitCode {
-    // Usage errors exit with 2 (clap); run-time errors with 1, as one line and its causes.
+    // Usage errors exit with 2 (clap, and a bad world file or key); run-time errors with 1,
+    // as one line and its causes.
     let cli = Cli::parse();
-    if let Some(Command::Sim(args)) = &cli.command
-        && let Err(e) = args.config().validate()
-    {
-        let mut cli = Cli::command();
-        cli.build();
-        let mut sim = cli.find_subcommand_mut("sim").cloned().unwrap_or(cli);
-        sim.error(clap::error::ErrorKind::ValueValidation, e).exit();
+    if let Some(Command::Sim(args)) = &cli.command {
+        match args.config() {
+            Err(e) => {
+                eprintln!("swarmdeck: error: {e}");
+                return ExitCode::from(2);
+            }
+            Ok(config) => {
+                if let Err(e) = config.validate() {
+                    let mut cli = Cli::command();
+                    cli.build();
+                    let mut sim = cli.find_subcommand_mut("sim").cloned().unwrap_or(cli);
+                    sim.error(clap::error::ErrorKind::ValueValidation, e).exit();
+                }
+            }
+        }
     }
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
@@ -163,8 +200,17 @@ fn main() -> ExitCode {
         Err(err) if is_broken_pipe(&err) => ExitCode::SUCCESS,
         Err(err) => {
             eprintln!("swarmdeck: error: {err:#}");
-            ExitCode::FAILURE
+            exit_code(&err)
         }
+    }
+}
+
+/// 2 for a usage error (a bad world file or key), else 1.
+fn exit_code(err: &anyhow::Error) -> ExitCode {
+    if cli_world::is_world_error(err) {
+        ExitCode::from(2)
+    } else {
+        ExitCode::FAILURE
     }
 }
 
@@ -231,13 +277,13 @@ fn run_links(uris: &[LinkUri]) -> Result<()> {
 
 /// Serves the simulated swarm over CRTP/UDP until Ctrl-C or SIGTERM.
 fn run_sim(args: &SimArgs) -> Result<()> {
-    let config = args.config();
+    let config = args.config()?;
     let runtime = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()
         .context("starting the async runtime")?;
     runtime.block_on(async {
-        let server = SimServer::bind(config).await?;
+        let server = SimServer::bind(config.clone()).await?;
         let mut stdout = std::io::stdout().lock();
         let drones = if config.drones == 1 { "drone" } else { "drones" };
         writeln!(
@@ -294,13 +340,7 @@ pub(crate) async fn shutdown_signal() {
 }
 
 fn run_scenario(args: &ScenarioArgs) -> Result<()> {
-    let config = ScenarioConfig {
-        seed: args.seed,
-        drones: args.drones,
-        mocap_tilt_deg: args.mocap_tilt_deg,
-        controller: args.controller.into(),
-        ..ScenarioConfig::default()
-    };
+    let config = args.config()?;
     let report = scenario::run(args.name, &config).context("the scenario's configuration")?;
     if args.json {
         let json = serde_json::to_string(&report).context("serialising the report")?;
@@ -552,9 +592,123 @@ mod tests {
         assert_eq!(args.name, ScenarioName::Hover);
         assert_eq!(args.seed, defaults.seed);
         assert_eq!(args.drones, defaults.drones);
-        assert_eq!(args.mocap_tilt_deg, defaults.mocap_tilt_deg);
+        assert_eq!(args.mocap_tilt_deg, None);
         assert_eq!(Controller::from(args.controller), defaults.controller);
         assert!(!args.json);
+        assert_eq!(args.config().unwrap(), defaults);
+    }
+
+    fn example_world(name: &str) -> String {
+        format!("{}/../examples/worlds/{name}", env!("CARGO_MANIFEST_DIR"))
+    }
+
+    fn scenario_args(args: &[&str]) -> ScenarioArgs {
+        let Some(Command::Scenario(args)) = parse(args).unwrap().command else {
+            panic!("not a scenario command");
+        };
+        args
+    }
+
+    #[test]
+    fn scenario_world_file_set_and_tilt_shorthand() {
+        let world = example_world("gusty.toml");
+        let args = scenario_args(&[
+            "scenario",
+            "hover",
+            "--world",
+            &world,
+            "--set",
+            "env.gust_m_s=0.7",
+            "--set",
+            "mocap.tilt_deg=2",
+        ]);
+        let config = args.config().unwrap();
+        assert_eq!(config.world.env.gust_m_s, 0.7, "--set wins over the file");
+        assert_eq!(config.world.mocap.rate_hz, 100, "from the file");
+        assert_eq!(config.world.mocap.tilt_deg, 2.0);
+        // The shorthand wins over the file and --set, even when 0.
+        let args = scenario_args(&[
+            "scenario",
+            "hover",
+            "--set",
+            "mocap.tilt_deg=2",
+            "--mocap-tilt-deg",
+            "0",
+        ]);
+        assert_eq!(args.config().unwrap().world.mocap.tilt_deg, 0.0);
+        let args = scenario_args(&["scenario", "hover", "--mocap-tilt-deg", "-3"]);
+        let config = args.config().unwrap();
+        assert_eq!(
+            (config.mocap_tilt_deg, config.world.mocap.tilt_deg),
+            (-3.0, -3.0)
+        );
+    }
+
+    #[test]
+    fn bad_world_keys_and_files_are_usage_errors() {
+        for args in [
+            &["scenario", "hover", "--set", "env.gust=1"][..],
+            &["scenario", "hover", "--set", "radio.loss=2"],
+            &["scenario", "hover", "--set", "env.downwash"],
+            &["scenario", "hover", "--world", "no-such-world.toml"],
+            &["sim", "--crtp-udp", "19850", "--set", "imu.delay_s=1"],
+            &["--set", "plant.mass_kg=0"],
+        ] {
+            let cli = parse(args).unwrap();
+            let err = match &cli.command {
+                Some(Command::Sim(sim)) => anyhow::Error::from(sim.config().unwrap_err()),
+                _ => run(cli).unwrap_err(),
+            };
+            let text = format!("{err:#}");
+            assert!(cli_world::is_world_error(&err), "{args:?}: {text}");
+            assert!(!text.contains('\n'), "{text}");
+            assert_eq!(exit_code(&err), ExitCode::from(2), "{args:?}");
+        }
+        let err = run(parse(&["scenario", "hover", "--set", "env.gust=1"]).unwrap()).unwrap_err();
+        assert!(
+            format!("{err:#}").contains("did you mean `env.gust_m_s`"),
+            "{err:#}"
+        );
+    }
+
+    #[test]
+    fn sim_and_server_take_the_world() {
+        let world = example_world("damaged-prop.toml");
+        let cli = parse(&["sim", "--crtp-udp", "19850", "--world", &world]).unwrap();
+        let Some(Command::Sim(args)) = cli.command else {
+            panic!("not a sim command");
+        };
+        let config = args.config().unwrap();
+        assert_eq!(config.world.imu.vibration_m_s2, 1.5);
+        assert!(config.world().is_ok());
+        let cli = parse(&["--world", &world, "--set", "env.downwash=true"]).unwrap();
+        let world = cli.serve.world.world_config(None).unwrap();
+        assert!(world.env.downwash);
+        assert_eq!(world.imu.vibration_m_s2, 1.5);
+    }
+
+    #[test]
+    fn scenario_runs_end_to_end_in_a_world_file() {
+        let world = example_world("damaged-prop.toml");
+        let args = scenario_args(&[
+            "scenario",
+            "hover",
+            "--world",
+            &world,
+            "--set",
+            "env.gust_m_s=0.1",
+            "--json",
+        ]);
+        assert!(args.json);
+        let config = args.config().unwrap();
+        let report = scenario::run(args.name, &config).unwrap();
+        assert_eq!(report.scenario, "hover");
+        assert!(
+            report.rmse_m.is_finite() && report.rmse_m < 0.5,
+            "{}",
+            report.rmse_m
+        );
+        assert!(serde_json::to_string(&report).is_ok());
     }
 
     #[test]
@@ -592,14 +746,15 @@ mod tests {
             panic!("not a sim command");
         };
         assert_eq!(
-            args.config(),
+            args.config().unwrap(),
             SimServeConfig {
                 drones: 3,
                 base_port: 19850,
-                seed: 7
+                seed: 7,
+                world: swarmdeck_sim::WorldConfig::default(),
             }
         );
-        assert!(args.config().validate().is_ok());
+        assert!(args.config().unwrap().validate().is_ok());
         for bad in [
             &["sim"][..],
             &["sim", "--crtp-udp", "0"],
@@ -614,7 +769,7 @@ mod tests {
         let Some(Command::Sim(args)) = cli.command else {
             panic!("not a sim command");
         };
-        let err = args.config().validate().unwrap_err().to_string();
+        let err = args.config().unwrap().validate().unwrap_err().to_string();
         assert!(err.contains("65530..=65539"), "{err}");
     }
 
@@ -631,7 +786,7 @@ mod tests {
         let Some(Command::Scenario(args)) = cli.unwrap().command else {
             panic!("not a scenario command");
         };
-        assert_eq!(args.mocap_tilt_deg, -5.0);
+        assert_eq!(args.mocap_tilt_deg, Some(-5.0));
         assert_eq!(Controller::from(args.controller), Controller::Paper);
     }
 

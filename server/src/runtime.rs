@@ -82,6 +82,9 @@ pub struct RuntimeConfig {
     pub link_timeout_s: f64,
     /// Events kept for new clients.
     pub event_history: usize,
+    /// The simulated world (plant truth, sensors, air, radio): `swarmdeck --world FILE` and
+    /// `--set`. Each simulated radio's world takes its own seed from [`Self::seed`].
+    pub world: WorldConfig,
 }
 
 impl Default for RuntimeConfig {
@@ -97,6 +100,7 @@ impl Default for RuntimeConfig {
             telemetry_hz: 30.0,
             link_timeout_s: 0.5,
             event_history: 200,
+            world: WorldConfig::default(),
         }
     }
 }
@@ -317,7 +321,9 @@ impl SimBackend {
         let cells = spawns
             .chunks(DRONES_PER_RADIO)
             .enumerate()
-            .map(|(k, chunk)| Cell::new(config.seed.wrapping_add(k as u64), chunk, k))
+            .map(|(k, chunk)| {
+                Cell::new(&config.world, config.seed.wrapping_add(k as u64), chunk, k)
+            })
             .collect::<Result<Vec<_>, _>>()?;
         Ok(Self { cells })
     }
@@ -408,11 +414,16 @@ struct Cell {
 }
 
 impl Cell {
-    fn new(seed: u64, spawns: &[DroneSpawn], k: usize) -> Result<Self, RuntimeError> {
+    fn new(
+        world: &WorldConfig,
+        seed: u64,
+        spawns: &[DroneSpawn],
+        k: usize,
+    ) -> Result<Self, RuntimeError> {
         let n = spawns.len();
         let world_config = WorldConfig {
             seed,
-            ..WorldConfig::default()
+            ..world.clone()
         };
         let mut world =
             World::new(world_config, spawns).map_err(|e| RuntimeError::Sim(e.to_string()))?;

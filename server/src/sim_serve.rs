@@ -84,7 +84,7 @@ pub enum SimServeError {
 }
 
 /// What to serve.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct SimServeConfig {
     /// Number of drones, 1..=[`MAX_DRONES`].
     pub drones: usize,
@@ -92,6 +92,9 @@ pub struct SimServeConfig {
     pub base_port: u16,
     /// The world's RNG seed.
     pub seed: u64,
+    /// The world's models (`swarmdeck sim --world FILE --set ...`); its seed is replaced by
+    /// [`Self::seed`].
+    pub world: WorldConfig,
 }
 
 impl SimServeConfig {
@@ -131,7 +134,7 @@ impl SimServeConfig {
             .collect();
         let config = WorldConfig {
             seed: self.seed,
-            ..WorldConfig::default()
+            ..self.world.clone()
         };
         let mut world = World::new(config, &spawns)?;
         world.set_mocap_link(MocapLink::Crtp);
@@ -193,10 +196,11 @@ impl SimServer {
                 })?;
             sockets.push(Arc::new(socket));
         }
+        let drones = config.drones;
         Ok(Self {
             config,
             world,
-            peers: vec![None; config.drones],
+            peers: vec![None; drones],
             sockets,
             stats: SimServeStats::default(),
         })
@@ -351,6 +355,7 @@ mod tests {
             drones,
             base_port,
             seed: 1,
+            world: WorldConfig::default(),
         }
     }
 

@@ -53,6 +53,7 @@ mod noise;
 pub mod radio;
 pub mod scenario;
 mod world;
+pub mod world_file;
 
 pub use config::{
     BatteryConfig, BoxObstacle, ConfigError, Draw, DroneSpawn, EnvConfig, ImuConfig, LinkConfig,
