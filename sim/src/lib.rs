@@ -77,6 +77,7 @@ pub mod radio;
 pub mod scenario;
 mod sensors;
 mod world;
+pub mod world_file;
 
 pub use config::{
     BatteryConfig, BoxObstacle, ConfigError, Draw, DroneSpawn, EnvConfig, ImuConfig, LinkConfig,
