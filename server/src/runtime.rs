@@ -7,8 +7,9 @@
 //!    (arm, take-off, land, stop, notify-setpoint-stop, recover) and streamed full-state
 //!    setpoints;
 //! 3. the scheduler's transmissions go out on the link until the period's end. On the `sim`
-//!    link the far end is [`WorldRadio`]: the simulated drones, reached only through CRTP
-//!    bytes on the simulated radio, the world stepped to the medium's clock;
+//!    link the far end is a [`CellRadio`] per simulated radio (16 drones each): the simulated
+//!    drones, reached only through CRTP bytes on the simulated radio, all in one world that is
+//!    stepped to the earliest radio clock before each exchange (see `SimBackend`);
 //! 4. at [`RuntimeConfig::telemetry_hz`] a telemetry frame is published to the WebSocket
 //!    clients (serialised once, shared), to the snapshot `GET /drones` reads, and to the
 //!    recorder.
@@ -22,7 +23,8 @@
 //! exchanges. Poses reach the simulated drones from the simulator's own mocap model, as
 //! ext-pose CRTP packets.
 
-use std::collections::VecDeque;
+use std::cmp::Reverse;
+use std::collections::{BinaryHeap, VecDeque};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
@@ -40,7 +42,7 @@ use swarmdeck_sim::{DroneSpawn, MocapLink, World, WorldConfig};
 use tokio::sync::{broadcast, mpsc, oneshot, watch};
 
 use crate::link::sim::{SimChannel, SimLink};
-use crate::link::sim_world::WorldRadio;
+use crate::link::sim_world::{CellRadio, address, step_world_to};
 use crate::link::{DataRate, Delivery, Link, RadioAddress};
 use crate::radio_scheduler::{RadioScheduler, SchedulerConfig, Target};
 use crate::real::RealBackend;
@@ -183,6 +185,8 @@ pub struct Truth {
     pub velocity_m_s: [f32; 3],
     /// Any motor driven.
     pub motors_on: bool,
+    /// Touching another drone in the latest physics step.
+    pub drone_contact: bool,
 }
 
 /// The state the API reads without asking the runtime.
@@ -293,12 +297,22 @@ fn stopped() -> ApiError {
 }
 
 /// Most simulated drones on one simulated radio. A larger swarm gets several radios (as a
-/// real one would: one Crazyradio carries about 1000 packets/s), each with its own channel and,
-/// here, its own simulated world: drones of different radios do not touch each other.
+/// real one would: one Crazyradio carries about 1000 packets/s), each with its own channel,
+/// clock, link and scheduler; all the drones share one world, so drones of different radios
+/// collide with (and feel) each other.
 pub const DRONES_PER_RADIO: usize = 16;
 
-/// The simulated swarm: one [`Cell`] per simulated radio.
+/// The simulated swarm: one world with every drone, and one [`Cell`] per simulated radio.
+///
+/// Virtual time: each radio's exchanges are timed by its own medium, so the radios' clocks
+/// drift apart by up to one exchange. The radios take turns, earliest clock first (ties by
+/// radio index, so a seed gives the same run), and before each turn the world is stepped to
+/// that clock: a radio's exchange starts with the world within half a physics step of the
+/// exchange's start, the bytes it carried reach the flight code then, and no radio ever sees
+/// drones from the future (the world never runs ahead of the earliest radio) or from more than
+/// one physics step in the past.
 struct SimBackend {
+    world: World,
     cells: Vec<Cell>,
 }
 
@@ -314,43 +328,69 @@ impl SimBackend {
                 DroneSpawn::on_ground(x, y).with_params(Params::full())
             })
             .collect();
-        let cells = spawns
-            .chunks(DRONES_PER_RADIO)
-            .enumerate()
-            .map(|(k, chunk)| Cell::new(config.seed.wrapping_add(k as u64), chunk, k))
+        // Drone i keeps the random properties, noise and radio id it had when each radio had
+        // its own world (radio k's seeded `seed + k`, the drone its index on the radio).
+        let streams: Vec<(u64, usize)> = (0..n)
+            .map(|i| {
+                let (k, j) = Self::split(i);
+                (config.seed.wrapping_add(k as u64), j)
+            })
+            .collect();
+        let world_config = WorldConfig {
+            seed: config.seed,
+            ..WorldConfig::default()
+        };
+        let mut world = World::with_drone_streams(world_config, &spawns, &streams)
+            .map_err(|e| RuntimeError::Sim(e.to_string()))?;
+        world.set_mocap_link(MocapLink::Crtp);
+        let cells = (0..n.div_ceil(DRONES_PER_RADIO))
+            .map(|k| {
+                let first = k * DRONES_PER_RADIO;
+                Cell::new(k, first, DRONES_PER_RADIO.min(n - first))
+            })
             .collect::<Result<Vec<_>, _>>()?;
-        Ok(Self { cells })
+        Ok(Self { world, cells })
     }
 
     fn split(i: usize) -> (usize, usize) {
         (i / DRONES_PER_RADIO, i % DRONES_PER_RADIO)
     }
 
-    fn truth(&mut self, t_s: f64) -> Vec<Truth> {
-        let mut out = Vec::new();
-        for cell in &mut self.cells {
-            let world = cell.world();
-            out.extend(
-                (0..world.drone_count())
-                    .filter_map(|i| world.ground_truth(i))
-                    .map(|g| Truth {
-                        t_s,
-                        position_m: g.position_m.to_array(),
-                        velocity_m_s: g.velocity_m_s.to_array(),
-                        motors_on: g.motor_pwm.iter().any(|&p| p > 0),
-                    }),
-            );
-        }
-        out
+    fn truth(&self, t_s: f64) -> Vec<Truth> {
+        (0..self.world.drone_count())
+            .filter_map(|i| self.world.ground_truth(i))
+            .map(|g| Truth {
+                t_s,
+                position_m: g.position_m.to_array(),
+                velocity_m_s: g.velocity_m_s.to_array(),
+                motors_on: g.motor_pwm.iter().any(|&p| p > 0),
+                drone_contact: g.drone_contact,
+            })
+            .collect()
     }
 
+    /// Runs every radio, and the world with them, until flight time `end_us` [µs]; returns the
+    /// downlink packets that came back (by drone index).
     async fn run_until(&mut self, end_us: u64, downlink: &mut Vec<(usize, RawPacket)>) {
-        let mut local = Vec::new();
-        for (k, cell) in self.cells.iter_mut().enumerate() {
-            local.clear();
-            cell.run_until(end_us, &mut local).await;
-            downlink.extend(local.drain(..).map(|(i, p)| (k * DRONES_PER_RADIO + i, p)));
+        let mut turns: BinaryHeap<Reverse<(u64, usize)>> = self
+            .cells
+            .iter()
+            .enumerate()
+            .map(|(k, c)| Reverse((c.now_us(), k)))
+            .filter(|&Reverse((now, _))| now < end_us)
+            .collect();
+        while let Some(Reverse((now, k))) = turns.pop() {
+            step_world_to(&mut self.world, now);
+            let cell = &mut self.cells[k];
+            cell.link.radio_mut().refill(&mut self.world);
+            cell.turn(end_us, downlink).await;
+            cell.link.radio_mut().deliver(&mut self.world);
+            let now = cell.now_us();
+            if now < end_us {
+                turns.push(Reverse((now, k)));
+            }
         }
+        step_world_to(&mut self.world, end_us);
     }
 
     fn send(&mut self, i: usize, action: &Action) {
@@ -362,7 +402,7 @@ impl SimBackend {
 
     fn observe(&mut self, i: usize, link_timeout_us: u64) -> (Observed, DroneState) {
         let (k, j) = Self::split(i);
-        let (o, mut s) = self.cells[k].observe(j, link_timeout_us);
+        let (o, mut s) = self.cells[k].observe(j, &self.world, link_timeout_us);
         s.id = i as u32;
         s.name = format!("cf{i}");
         (o, s)
@@ -371,10 +411,13 @@ impl SimBackend {
     fn fault(&mut self, f: &SimFault) -> Result<(), ApiError> {
         let (k, j) = Self::split(f.drone as usize);
         match self.cells.get_mut(k) {
-            Some(cell) => cell.fault(&SimFault {
-                drone: j as u32,
-                ..*f
-            }),
+            Some(cell) => cell.fault(
+                &SimFault {
+                    drone: j as u32,
+                    ..*f
+                },
+                &mut self.world,
+            ),
             None => Err(ApiError::new(
                 ErrorCode::UnknownDrone,
                 format!("no drone with id {}", f.drone),
@@ -397,27 +440,23 @@ enum Backend {
     Real(RealBackend),
 }
 
-/// Simulated drones on one simulated radio, in one world.
+/// One simulated radio and its drones (the world's drones `first..first + n`): the link, its
+/// scheduler and the drones' addresses on it.
 struct Cell {
-    link: SimLink<WorldRadio>,
+    link: SimLink<CellRadio>,
     scheduler: RadioScheduler,
     addresses: Vec<RadioAddress>,
+    /// World index of the radio's drone 0.
+    first: usize,
     battery_offset_v: Vec<f32>,
     /// Downlink packets that were not understood (counted, dropped).
     unknown_downlink: u64,
 }
 
 impl Cell {
-    fn new(seed: u64, spawns: &[DroneSpawn], k: usize) -> Result<Self, RuntimeError> {
-        let n = spawns.len();
-        let world_config = WorldConfig {
-            seed,
-            ..WorldConfig::default()
-        };
-        let mut world =
-            World::new(world_config, spawns).map_err(|e| RuntimeError::Sim(e.to_string()))?;
-        world.set_mocap_link(MocapLink::Crtp);
-        let radio = WorldRadio::new(world, RadioConfig::default())
+    /// Radio `k`, for the world's drones `first..first + n`.
+    fn new(k: usize, first: usize, n: usize) -> Result<Self, RuntimeError> {
+        let radio = CellRadio::new(first, n, RadioConfig::default())
             .map_err(|e| RuntimeError::Sim(e.to_string()))?;
         let link = SimLink::new(
             radio,
@@ -428,7 +467,7 @@ impl Cell {
         );
         let mut scheduler = RadioScheduler::new(SchedulerConfig::default())
             .map_err(|e| RuntimeError::Config(e.to_string()))?;
-        let addresses: Vec<RadioAddress> = (0..n).map(WorldRadio::address).collect();
+        let addresses: Vec<RadioAddress> = (0..n).map(address).collect();
         for &a in &addresses {
             scheduler
                 .add_drone(a)
@@ -438,51 +477,45 @@ impl Cell {
             link,
             scheduler,
             addresses,
+            first,
             battery_offset_v: vec![0.0; n],
             unknown_downlink: 0,
         })
     }
 
-    fn world(&mut self) -> &World {
-        self.link.radio_mut().world()
+    fn now_us(&self) -> u64 {
+        self.link.radio().now_us()
     }
 
-    fn now_us(&mut self) -> u64 {
-        self.link.radio_mut().radio().now_us()
-    }
-
-    /// Runs the radio until flight time `end_us`; returns the downlink packets that came back.
-    async fn run_until(&mut self, end_us: u64, downlink: &mut Vec<(usize, RawPacket)>) {
-        loop {
-            let now = self.now_us();
-            if now >= end_us {
-                break;
-            }
-            let Some(tx) = self.scheduler.next(now) else {
-                let next = self
-                    .scheduler
-                    .next_event_us(now)
-                    .unwrap_or(end_us)
-                    .clamp(now + 1, end_us);
-                self.link.radio_mut().advance_to(next);
-                continue;
-            };
-            let delivery = match tx.target {
-                Target::Broadcast => match self.link.broadcast(tx.packet).await {
-                    Ok(()) => Delivery::Sent,
-                    Err(_) => Delivery::Lost { retries: 0 },
-                },
-                Target::Unicast(to) => match self.link.send(to, tx.packet).await {
-                    Ok(d) => d,
-                    Err(_) => Delivery::Lost { retries: 0 },
-                },
-            };
-            let done = self.now_us();
-            if let Some((addr, packet)) = self.scheduler.complete(tx.ticket, delivery, done)
-                && let Some(i) = self.addresses.iter().position(|&a| a == addr)
-            {
-                downlink.push((i, packet));
-            }
+    /// One turn of the radio, before flight time `end_us` [µs]: its scheduler's next
+    /// transmission, or, with nothing due, idle until the scheduler's next event (at most
+    /// `end_us`). The downlink packets that came back go to `downlink` (by world index).
+    async fn turn(&mut self, end_us: u64, downlink: &mut Vec<(usize, RawPacket)>) {
+        let now = self.now_us();
+        let Some(tx) = self.scheduler.next(now) else {
+            let next = self
+                .scheduler
+                .next_event_us(now)
+                .unwrap_or(end_us)
+                .clamp(now + 1, end_us.max(now + 1));
+            self.link.radio_mut().idle_to(next);
+            return;
+        };
+        let delivery = match tx.target {
+            Target::Broadcast => match self.link.broadcast(tx.packet).await {
+                Ok(()) => Delivery::Sent,
+                Err(_) => Delivery::Lost { retries: 0 },
+            },
+            Target::Unicast(to) => match self.link.send(to, tx.packet).await {
+                Ok(d) => d,
+                Err(_) => Delivery::Lost { retries: 0 },
+            },
+        };
+        let done = self.now_us();
+        if let Some((addr, packet)) = self.scheduler.complete(tx.ticket, delivery, done)
+            && let Some(j) = self.addresses.iter().position(|&a| a == addr)
+        {
+            downlink.push((self.first + j, packet));
         }
     }
 
@@ -511,22 +544,23 @@ impl Cell {
         }
     }
 
-    fn observe(&mut self, i: usize, link_timeout_us: u64) -> (Observed, DroneState) {
+    /// Drone `i` of this radio as the manager and the clients see it, read from `world`.
+    fn observe(&self, i: usize, world: &World, link_timeout_us: u64) -> (Observed, DroneState) {
         let now = self.now_us();
         let addr = self.addresses[i];
         let metrics = self.scheduler.metrics(addr).cloned().unwrap_or_default();
         let offset = self.battery_offset_v[i];
-        let world = self.link.radio_mut().world();
-        let (fw_t, state) = match world.firmware(i) {
+        let w = self.first + i;
+        let (fw_t, state) = match world.firmware(w) {
             Some(fw) => (fw.telemetry(), fw.state()),
             None => (Default::default(), FlightState::Idle),
         };
         let power = world
-            .last_tick_input(i)
+            .last_tick_input(w)
             .map(|t| t.power)
             .unwrap_or_default();
         let position_m = world
-            .crtp(i)
+            .crtp(w)
             .map(|c| c.reported_position_m().to_array())
             .unwrap_or_default();
         let link_ok = metrics
@@ -569,7 +603,8 @@ impl Cell {
         (observed, drone)
     }
 
-    fn fault(&mut self, f: &SimFault) -> Result<(), ApiError> {
+    /// Injects `f` (its drone an index on this radio) into the radio and into `world`.
+    fn fault(&mut self, f: &SimFault, world: &mut World) -> Result<(), ApiError> {
         let i = f.drone as usize;
         if i >= self.addresses.len() {
             return Err(ApiError::new(
@@ -598,10 +633,8 @@ impl Cell {
                 .map_err(|e| ApiError::new(ErrorCode::InvalidState, e.to_string()))?;
         }
         if let Some(lost) = f.mocap_lost {
-            self.link
-                .radio_mut()
-                .world_mut()
-                .set_mocap_occluded(i, lost)
+            world
+                .set_mocap_occluded(self.first + i, lost)
                 .map_err(|e| ApiError::new(ErrorCode::InvalidState, e.to_string()))?;
         }
         if let Some(v) = f.battery_offset_v {

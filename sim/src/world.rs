@@ -152,6 +152,31 @@ impl World {
         })
     }
 
+    /// Builds a world like [`World::new`], but drone `i` is the drone that index `streams[i].1`
+    /// of a world seeded `streams[i].0` would be: its random properties (mass, motor and IMU
+    /// biases), its noise stream and its radio id (packed poses; the index's low byte) come from
+    /// there. So a swarm that was spread over several worlds keeps each drone's behaviour when
+    /// gathered into one. `streams` must be as long as `spawns`.
+    pub fn with_drone_streams(
+        config: WorldConfig,
+        spawns: &[DroneSpawn],
+        streams: &[(u64, usize)],
+    ) -> Result<Self, ConfigError> {
+        if streams.len() != spawns.len() {
+            return Err(ConfigError::Value {
+                field: "streams.len",
+                value: streams.len() as f64,
+            });
+        }
+        let mut world = Self::new(config, spawns)?;
+        let mut c = world.config.clone();
+        for ((d, s), &(seed, index)) in world.drones.iter_mut().zip(spawns).zip(streams) {
+            c.seed = seed;
+            *d = Drone::new(&c, s, index);
+        }
+        Ok(world)
+    }
+
     /// The configuration the world was built with.
     pub fn config(&self) -> &WorldConfig {
         &self.config

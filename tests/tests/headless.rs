@@ -341,6 +341,56 @@ async fn mocap_loss_is_reported_and_the_drone_descends() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn drones_on_different_simulated_radios_collide() {
+    // 17 drones: drones 0..=15 on the first simulated radio, drone 16 on the second. On the
+    // 5-column grid drone 16 stands next to drone 15.
+    let (server, api) = start(17).await;
+    take_off(&api, 0.5).await;
+    let t = truth(&server).await;
+    let (a, b) = (15, 16);
+    let start_a = t[a].position_m;
+    assert!(
+        dist(start_a, t[b].position_m) > 0.5,
+        "{:?} {:?}",
+        start_a,
+        t[b].position_m
+    );
+    // Drone 16 flies into drone 15's place; drone 15 holds it.
+    let r = api
+        .post(
+            &format!("/drones/{b}/commands"),
+            &json!({"type": "goto", "position_m": start_a, "speed_m_s": 0.4}),
+        )
+        .await;
+    assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
+    // Closest approach of the centres, and how far drone 15 was pushed off its place [m].
+    let mut closest_m = f32::INFINITY;
+    let mut pushed_m = 0.0f32;
+    let mut contact = false;
+    for _ in 0..250 {
+        api.step(0.02).await;
+        let t = truth(&server).await;
+        closest_m = closest_m.min(dist(t[a].position_m, t[b].position_m));
+        pushed_m = pushed_m.max(dist(t[a].position_m, start_a));
+        contact |= t[a].drone_contact && t[b].drone_contact;
+    }
+    // Contact spheres of 0.05 m radius: the centres met at about 0.1 m and went no closer than
+    // the contact spring lets them (a few millimetres). Drones that do not feel each other
+    // would have passed through to about 0 m.
+    assert!(closest_m < 0.11, "they never met: closest {closest_m} m");
+    assert!(
+        closest_m > 0.08,
+        "drone 16 flew through drone 15: closest {closest_m} m"
+    );
+    assert!(
+        pushed_m > 0.02,
+        "drone 15 was not pushed: {pushed_m} m off its place"
+    );
+    assert!(contact, "the simulator never flagged the contact on both");
+    server.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn low_battery_returns_the_drone_home_and_lands_it() {
     let (server, api) = start(1).await;
     let home = truth(&server).await[0].position_m;

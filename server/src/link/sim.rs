@@ -60,6 +60,11 @@ impl<R: SimMedium> SimLink<R> {
         Self { radio, on }
     }
 
+    /// The medium (its clock, statistics).
+    pub fn radio(&self) -> &R {
+        &self.radio
+    }
+
     /// The medium, for tests and for stepping the simulator.
     pub fn radio_mut(&mut self) -> &mut R {
         &mut self.radio

@@ -1,19 +1,28 @@
 //! The `sim` link's far end: simulated drones reached only through CRTP bytes over the
 //! simulated Crazyradio medium (`swarmdeck_sim::radio::SimRadio`).
 //!
-//! [`WorldRadio`] owns a physics [`World`] and one [`SimRadio`]. Each exchange the host makes
-//! (a unicast with its ack, or a broadcast) is timed by the medium; the world is then stepped
-//! to the medium's clock, so the drones fly in step with the radio traffic, in virtual time. A
-//! drone's radio chip is modelled as two queues: the bytes it heard go to its flight code
-//! (`CrtpDrone::receive`) once the exchange is over, and the ack it attaches is the oldest
-//! packet its flight code had queued before that exchange (a reply to the packet just heard
-//! comes back on a later ack, as on a real Crazyflie).
+//! [`CellRadio`] is one simulated Crazyradio and the radio chips of the drones it reaches (a
+//! range of a [`World`]'s drones); it is the medium of one `SimLink`. It times each exchange
+//! the host makes (a unicast with its ack, or a broadcast) on its own clock but does not own
+//! the world: whoever steps the world hands what the chips heard to the drones' flight code
+//! ([`CellRadio::deliver`]) and gives each chip the packets its drone queued as future acks
+//! ([`CellRadio::refill`]). So several radios, each with its own clock, can share one world:
+//! the mission server steps its single world to the earliest radio clock before each exchange
+//! (`runtime.rs`). A drone's radio chip is modelled as two queues: the bytes it heard go to its
+//! flight code (`CrtpDrone::receive`) once the exchange is over, and the ack it attaches is the
+//! oldest packet its flight code had queued before that exchange (a reply to the packet just
+//! heard comes back on a later ack, as on a real Crazyflie).
+//!
+//! [`WorldRadio`] is the one-radio case: a [`World`] and one [`CellRadio`] for all its drones;
+//! the world is stepped to the medium's clock after each exchange, so the drones fly in step
+//! with the radio traffic, in virtual time.
 //!
 //! Duplicates: with lossless link conditions (the default) every packet arrives once. With ack
 //! loss the medium delivers duplicates, as the air does; the host side must then run safelink
 //! (`SimRadio` carries the header bits unchanged), which `SimLink` does not do yet.
 
 use std::collections::VecDeque;
+use std::ops::Range;
 
 use swarmdeck_protocol::RawPacket;
 use swarmdeck_sim::World;
@@ -44,59 +53,67 @@ impl RadioEndpoint for Chip {
 /// Largest number of ack payloads a chip holds (the nRF51's queue is short).
 const ACK_QUEUE: usize = 8;
 
-/// A simulated swarm on one simulated Crazyradio.
-pub struct WorldRadio {
-    world: World,
+/// The radio address of drone `i` of one radio: `E7 E7 E7 E7 i` for the first 256, then the
+/// fourth byte counts on (`E7 E7 E7 E8 00` is drone 256), so every drone has its own address.
+pub fn address(i: usize) -> RadioAddress {
+    let hi = (0xE7 + (i >> 8)) as u8;
+    RadioAddress([0xE7, 0xE7, 0xE7, hi, (i & 0xFF) as u8])
+}
+
+/// Steps `world` to the physics step nearest to `t_us` [µs] of virtual time (so within half a
+/// step of it); a time at or before the world's changes nothing.
+pub fn step_world_to(world: &mut World, t_us: u64) {
+    let hz = u128::from(world.config().physics_hz);
+    let target = (u128::from(t_us) * hz + 500_000) / 1_000_000;
+    let step = u128::from(world.step_count());
+    if target > step {
+        world.run_steps((target - step).min(u128::from(u64::MAX)) as u64);
+    }
+}
+
+/// One simulated Crazyradio and the chips of the drones it reaches: drones
+/// `first..first + count` of some [`World`], drone `first + j` answering on [`address`]`(j)`.
+pub struct CellRadio {
     radio: SimRadio,
     chips: Vec<Chip>,
+    first: usize,
     /// Packets the flight code refused or the medium could not carry.
     refused: u64,
 }
 
-impl std::fmt::Debug for WorldRadio {
+impl std::fmt::Debug for CellRadio {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("WorldRadio")
-            .field("drones", &self.chips.len())
+        f.debug_struct("CellRadio")
+            .field("drones", &self.drones())
             .field("now_us", &self.radio.now_us())
             .field("refused", &self.refused)
             .finish()
     }
 }
 
-impl WorldRadio {
-    /// Puts every drone of `world` on one radio with `config`; drone `i` answers on the
-    /// default address with its last byte set to `i` (`E7E7E7E7xx`, the radio id the drone's
-    /// packed-pose filter uses).
-    pub fn new(world: World, config: RadioConfig) -> Result<Self, RadioError> {
+impl CellRadio {
+    /// A radio with `config` for `count` drones, the world's drones `first..first + count`.
+    pub fn new(first: usize, count: usize, config: RadioConfig) -> Result<Self, RadioError> {
         let mut radio = SimRadio::new(config)?;
-        let n = world.drone_count();
-        for i in 0..n {
-            radio.add_drone(SimAddress::from_bytes(Self::address(i).0), i)?;
+        for j in 0..count {
+            radio.add_drone(SimAddress::from_bytes(address(j).0), j)?;
         }
-        let chips = (0..n).map(|_| Chip::default()).collect();
         Ok(Self {
-            world,
             radio,
-            chips,
+            chips: (0..count).map(|_| Chip::default()).collect(),
+            first,
             refused: 0,
         })
     }
 
-    /// The radio address of drone `i`: `E7 E7 E7 E7 i` for the first 256, then the fourth
-    /// byte counts on (`E7 E7 E7 E8 00` is drone 256), so every drone has its own address.
-    pub fn address(i: usize) -> RadioAddress {
-        let hi = (0xE7 + (i >> 8)) as u8;
-        RadioAddress([0xE7, 0xE7, 0xE7, hi, (i & 0xFF) as u8])
+    /// The world indices of the drones this radio reaches.
+    pub fn drones(&self) -> Range<usize> {
+        self.first..self.first + self.chips.len()
     }
 
-    /// The simulated world.
-    pub fn world(&self) -> &World {
-        &self.world
-    }
-
-    /// The simulated world, to add pushes or read events.
-    pub fn world_mut(&mut self) -> &mut World {
-        &mut self.world
+    /// The medium's clock [µs of virtual time].
+    pub fn now_us(&self) -> u64 {
+        self.radio.now_us()
     }
 
     /// The medium (statistics, link conditions).
@@ -109,38 +126,35 @@ impl WorldRadio {
         &mut self.radio
     }
 
-    /// Lets the medium's clock run to `t_us` [µs] without transmitting (the radio idle), and
-    /// steps the world to there. A time before the medium's clock changes nothing.
-    pub fn advance_to(&mut self, t_us: u64) {
-        if t_us > self.radio.now_us() && self.radio.poll(t_us, &mut self.chips).is_err() {
-            self.refused += 1;
-        }
-        self.settle();
-    }
-
     /// Packets refused by a drone's flight code or by the medium, so far.
     pub fn refused(&self) -> u64 {
         self.refused
     }
 
-    /// Hands what each chip heard to its drone, steps the world to the medium's clock, and
-    /// lets each chip take the packets its drone queued meanwhile as future acks.
-    fn settle(&mut self) {
-        for (i, chip) in self.chips.iter_mut().enumerate() {
+    /// Lets the medium's clock run to `t_us` [µs] without transmitting (the radio idle). A
+    /// time before the medium's clock changes nothing.
+    pub fn idle_to(&mut self, t_us: u64) {
+        if t_us > self.radio.now_us() && self.radio.poll(t_us, &mut self.chips).is_err() {
+            self.refused += 1;
+        }
+    }
+
+    /// Hands what each chip heard to its drone's flight code in `world`.
+    pub fn deliver(&mut self, world: &mut World) {
+        for (j, chip) in self.chips.iter_mut().enumerate() {
             for bytes in chip.heard.drain(..) {
-                if self.world.crtp_receive(i, &bytes).is_err() {
+                if world.crtp_receive(self.first + j, &bytes).is_err() {
                     self.refused += 1;
                 }
             }
         }
-        let now_s = self.radio.now_us() as f64 * 1e-6;
-        let lag_s = now_s - self.world.time_s();
-        if lag_s > 0.0 {
-            self.world.run_for(lag_s);
-        }
-        for (i, chip) in self.chips.iter_mut().enumerate() {
+    }
+
+    /// Lets each chip take the packets its drone in `world` has queued, as future acks.
+    pub fn refill(&mut self, world: &mut World) {
+        for (j, chip) in self.chips.iter_mut().enumerate() {
             while chip.acks.len() < ACK_QUEUE {
-                match self.world.crtp_pop_downlink(i) {
+                match world.crtp_pop_downlink(self.first + j) {
                     Some(p) => chip.acks.push_back(p),
                     None => break,
                 }
@@ -149,7 +163,7 @@ impl WorldRadio {
     }
 }
 
-impl SimMedium for WorldRadio {
+impl SimMedium for CellRadio {
     fn unicast(&mut self, _on: SimChannel, address: RadioAddress, bytes: &[u8]) -> SimAck {
         let Ok(packet) = RawPacket::from_bytes(bytes) else {
             self.refused += 1;
@@ -158,7 +172,7 @@ impl SimMedium for WorldRadio {
         let event =
             self.radio
                 .transmit_unicast(SimAddress::from_bytes(address.0), packet, &mut self.chips);
-        let ack = match event {
+        match event {
             Ok(RadioEvent::Acked {
                 payload, retries, ..
             }) => SimAck {
@@ -175,9 +189,7 @@ impl SimMedium for WorldRadio {
                 self.refused += 1;
                 SimAck::default()
             }
-        };
-        self.settle();
-        ack
+        }
     }
 
     fn broadcast(&mut self, _on: SimChannel, bytes: &[u8]) {
@@ -193,6 +205,89 @@ impl SimMedium for WorldRadio {
             }
             Err(_) => self.refused += 1,
         }
+    }
+}
+
+/// A simulated swarm on one simulated Crazyradio, in its own world.
+pub struct WorldRadio {
+    world: World,
+    cell: CellRadio,
+}
+
+impl std::fmt::Debug for WorldRadio {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("WorldRadio")
+            .field("drones", &self.world.drone_count())
+            .field("now_us", &self.cell.now_us())
+            .field("refused", &self.cell.refused)
+            .finish()
+    }
+}
+
+impl WorldRadio {
+    /// Puts every drone of `world` on one radio with `config`; drone `i` answers on
+    /// [`WorldRadio::address`]`(i)`.
+    pub fn new(world: World, config: RadioConfig) -> Result<Self, RadioError> {
+        let cell = CellRadio::new(0, world.drone_count(), config)?;
+        Ok(Self { world, cell })
+    }
+
+    /// The radio address of drone `i`: `E7 E7 E7 E7 i` for the first 256, then the fourth
+    /// byte counts on (`E7 E7 E7 E8 00` is drone 256), so every drone has its own address.
+    pub fn address(i: usize) -> RadioAddress {
+        address(i)
+    }
+
+    /// The simulated world.
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// The simulated world, to add pushes or read events.
+    pub fn world_mut(&mut self) -> &mut World {
+        &mut self.world
+    }
+
+    /// The medium (statistics, link conditions).
+    pub fn radio(&self) -> &SimRadio {
+        self.cell.radio()
+    }
+
+    /// The medium, to change link conditions.
+    pub fn radio_mut(&mut self) -> &mut SimRadio {
+        self.cell.radio_mut()
+    }
+
+    /// Lets the medium's clock run to `t_us` [µs] without transmitting (the radio idle), and
+    /// steps the world to there. A time before the medium's clock changes nothing.
+    pub fn advance_to(&mut self, t_us: u64) {
+        self.cell.idle_to(t_us);
+        self.settle();
+    }
+
+    /// Packets refused by a drone's flight code or by the medium, so far.
+    pub fn refused(&self) -> u64 {
+        self.cell.refused()
+    }
+
+    /// Hands what each chip heard to its drone, steps the world to the medium's clock, and
+    /// lets each chip take the packets its drone queued meanwhile as future acks.
+    fn settle(&mut self) {
+        self.cell.deliver(&mut self.world);
+        step_world_to(&mut self.world, self.cell.now_us());
+        self.cell.refill(&mut self.world);
+    }
+}
+
+impl SimMedium for WorldRadio {
+    fn unicast(&mut self, on: SimChannel, address: RadioAddress, bytes: &[u8]) -> SimAck {
+        let ack = self.cell.unicast(on, address, bytes);
+        self.settle();
+        ack
+    }
+
+    fn broadcast(&mut self, on: SimChannel, bytes: &[u8]) {
+        self.cell.broadcast(on, bytes);
         self.settle();
     }
 }
