@@ -317,6 +317,48 @@ mod tests {
         )
     }
 
+    #[test]
+    fn a_drone_gathered_into_a_shared_world_keeps_its_noise_and_radio_id() {
+        let spawns = [
+            DroneSpawn::on_ground(0.0, 0.0),
+            DroneSpawn::on_ground(3.0, 0.0),
+        ];
+        let config = |seed| WorldConfig {
+            seed,
+            ..WorldConfig::default()
+        };
+        // Drone 1 of a world seeded 7, alone, and as drone 1 of a world seeded 1.
+        let mut own = World::new(config(7), &spawns).expect("world");
+        let mut shared =
+            World::with_drone_streams(config(1), &spawns, &[(1, 0), (7, 1)]).expect("shared world");
+        let mut plain = World::new(config(1), &spawns).expect("world");
+        for w in [&mut own, &mut shared, &mut plain] {
+            w.run_steps(40);
+        }
+        let imu = |w: &World, i| w.last_tick_input(i).map(|t| format!("{t:?}"));
+        assert_eq!(imu(&shared, 1), imu(&own, 1));
+        assert_eq!(imu(&shared, 0), imu(&plain, 0));
+        assert_ne!(
+            imu(&shared, 1),
+            imu(&plain, 1),
+            "the streams differ by seed"
+        );
+        assert_eq!(shared.crtp(1).map(|c| c.radio_id()), Some(1));
+        assert!(World::with_drone_streams(config(1), &spawns, &[(1, 0)]).is_err());
+    }
+
+    #[test]
+    fn the_world_is_stepped_to_the_nearest_physics_step_and_never_back() {
+        let spawns = [DroneSpawn::on_ground(0.0, 0.0)];
+        let mut world = World::new(WorldConfig::default(), &spawns).expect("world");
+        step_world_to(&mut world, 2_400);
+        assert_eq!(world.step_count(), 2);
+        step_world_to(&mut world, 2_500);
+        assert_eq!(world.step_count(), 3);
+        step_world_to(&mut world, 1_000);
+        assert_eq!(world.step_count(), 3);
+    }
+
     #[tokio::test]
     async fn a_high_level_take_off_over_the_simulated_radio_flies_the_drone() {
         let mut link = swarm(2);
