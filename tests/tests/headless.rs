@@ -376,14 +376,15 @@ async fn drones_on_different_simulated_radios_collide() {
     }
     // Contact spheres of 0.05 m radius: the centres met at about 0.1 m and went no closer than
     // the contact spring lets them (a few millimetres). Drones that do not feel each other
-    // would have passed through to about 0 m.
+    // would have passed through to about 0 m (and drone 15 would have stayed within about
+    // 0.03 m of its place).
     assert!(closest_m < 0.11, "they never met: closest {closest_m} m");
     assert!(
         closest_m > 0.08,
         "drone 16 flew through drone 15: closest {closest_m} m"
     );
     assert!(
-        pushed_m > 0.02,
+        pushed_m > 0.05,
         "drone 15 was not pushed: {pushed_m} m off its place"
     );
     assert!(contact, "the simulator never flagged the contact on both");
