@@ -312,7 +312,8 @@ pub const DRONES_PER_RADIO: usize = 16;
 /// drones from the future (the world never runs ahead of the earliest radio) or from more than
 /// one physics step in the past.
 struct SimBackend {
-    world: World,
+    /// Boxed: a world is large, and `Backend` holds either this or the real links.
+    world: Box<World>,
     cells: Vec<Cell>,
 }
 
@@ -349,7 +350,10 @@ impl SimBackend {
                 Cell::new(k, first, DRONES_PER_RADIO.min(n - first))
             })
             .collect::<Result<Vec<_>, _>>()?;
-        Ok(Self { world, cells })
+        Ok(Self {
+            world: Box::new(world),
+            cells,
+        })
     }
 
     fn split(i: usize) -> (usize, usize) {
