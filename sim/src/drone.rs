@@ -130,6 +130,8 @@ pub(crate) struct PushProfile {
     pub end_step: u64,
     pub rad_per_step: f32,
     pub force_n: Vec3,
+    /// Application point relative to the centre of mass [m], body frame (zero: no torque).
+    pub point_body_m: Vec3,
 }
 
 /// Feet then top points.
@@ -622,7 +624,11 @@ impl Drone {
             for p in &self.pushes {
                 if step >= p.start_step && step < p.end_step {
                     let phase = (step - p.start_step) as f32 * p.rad_per_step;
-                    f_other += p.force_n * libm::sinf(phase);
+                    let f = p.force_n * libm::sinf(phase);
+                    f_other += f;
+                    if p.point_body_m != Vec3::ZERO {
+                        torque_b += p.point_body_m.cross(q.inverse_rotate(f));
+                    }
                 }
             }
         }

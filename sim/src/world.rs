@@ -37,6 +37,9 @@ pub struct Push {
     pub duration_s: f64,
     /// Peak force [N], world frame.
     pub force_n: Vec3,
+    /// Where the force acts, relative to the centre of mass [m], body frame; `None` is the
+    /// centre of mass (no torque). Off the centre the push also applies the torque `r × F`.
+    pub point_body_m: Option<Vec3>,
 }
 
 /// The true state of one drone (what a perfect observer sees), after the latest physics step.
@@ -356,6 +359,9 @@ impl World {
         for c in push.force_n.to_array() {
             check("push.force_n", c, -1e3, 1e3)?;
         }
+        for c in push.point_body_m.unwrap_or(Vec3::ZERO).to_array() {
+            check("push.point_body_m", c, -1.0, 1.0)?;
+        }
         let hz = f64::from(self.config.physics_hz);
         let start_step = (push.start_s * hz).round() as u64;
         let len = ((push.duration_s * hz).round() as u64).max(1);
@@ -368,6 +374,7 @@ impl World {
             end_step: start_step + len,
             rad_per_step: core::f32::consts::PI / len as f32,
             force_n: push.force_n,
+            point_body_m: push.point_body_m.unwrap_or(Vec3::ZERO),
         });
         Ok(())
     }

@@ -189,6 +189,7 @@ fn rotor_drag_decelerates_a_hovering_drone() {
         start_s: t0 + 0.05,
         duration_s: 0.1,
         force_n: Vec3::new(0.05, 0.0, 0.0),
+        point_body_m: None,
     })
     .expect("valid push");
     w.run_for(0.2);
@@ -245,6 +246,7 @@ fn a_box_side_stops_a_drone() {
         start_s: 0.0,
         duration_s: 0.05,
         force_n: Vec3::new(2.0, 0.0, 0.0),
+        point_body_m: None,
     })
     .expect("valid push");
     w.run_for(2.0);
@@ -285,6 +287,7 @@ fn a_push_gives_its_half_sine_impulse() {
         start_s: 0.1,
         duration_s: 0.2,
         force_n: f,
+        point_body_m: None,
     })
     .expect("valid push");
     w.run_for(0.5);
@@ -298,7 +301,8 @@ fn a_push_gives_its_half_sine_impulse() {
             drone: 5,
             start_s: 0.0,
             duration_s: 0.1,
-            force_n: f
+            force_n: f,
+            point_body_m: None,
         })
         .is_err()
     );
@@ -307,7 +311,8 @@ fn a_push_gives_its_half_sine_impulse() {
             drone: 0,
             start_s: f64::NAN,
             duration_s: 0.1,
-            force_n: f
+            force_n: f,
+            point_body_m: None,
         })
         .is_err()
     );
@@ -316,7 +321,8 @@ fn a_push_gives_its_half_sine_impulse() {
             drone: 0,
             start_s: 0.0,
             duration_s: 0.0,
-            force_n: f
+            force_n: f,
+            point_body_m: None,
         })
         .is_err()
     );
@@ -476,6 +482,7 @@ fn trajectory(config: &WorldConfig, threads: usize, n: usize) -> Vec<GroundTruth
             start_s: 0.1 + i as f64 * 0.01,
             duration_s: 0.1,
             force_n: Vec3::X * 0.05,
+            point_body_m: None,
         };
         w.add_push(push).expect("push");
     }

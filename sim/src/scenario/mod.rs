@@ -1,7 +1,9 @@
 //! The paper's flights as scripted, scored scenarios.
 
+pub mod radio_path;
 mod report;
 mod runner;
+pub mod score;
 mod stick;
 
 pub use report::{ScenarioEvent, ScenarioReport, TraceSample};
@@ -55,16 +57,24 @@ pub enum ScenarioName {
     Landing,
     /// Gentle pushes from different directions during hover.
     Collision,
+    /// Short, vertical and off-centre pushes, a push during a manoeuvre and one right after
+    /// the detector re-arms.
+    CollisionHard,
+    /// Eight drones crossing, one passing 0.4 m above another, one landing under a hovering
+    /// drone (always 8 drones, whatever `drones` says).
+    Swarm,
 }
 
 impl ScenarioName {
     /// All scenarios.
-    pub const ALL: [Self; 5] = [
+    pub const ALL: [Self; 7] = [
         Self::Hover,
         Self::Step,
         Self::Manual,
         Self::Landing,
         Self::Collision,
+        Self::CollisionHard,
+        Self::Swarm,
     ];
 
     /// The CLI name.
@@ -75,6 +85,8 @@ impl ScenarioName {
             Self::Manual => "manual",
             Self::Landing => "landing",
             Self::Collision => "collision",
+            Self::CollisionHard => "collision-hard",
+            Self::Swarm => "swarm",
         }
     }
 
@@ -82,6 +94,17 @@ impl ScenarioName {
     pub fn parse(name: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|s| s.name() == name)
     }
+}
+
+/// How the scenario's commands reach the drones.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum CommandPath {
+    /// As the server sends them: CRTP packets through a lossy, retried, delayed radio path
+    /// (`world.radio`), and mocap poses as CRTP ext-pose packets ([`crate::MocapLink::Crtp`]).
+    #[default]
+    Radio,
+    /// Handed to the firmware directly, poses too (exact comparisons in tests).
+    Direct,
 }
 
 /// Options of a scenario run.
@@ -103,6 +126,8 @@ pub struct ScenarioConfig {
     /// The world the drones fly in (plant truth, sensors, air, radio). The scenario sets its
     /// seed and physics rate from the fields above and adds its own obstacles.
     pub world: crate::WorldConfig,
+    /// How commands reach the drones.
+    pub command_path: CommandPath,
 }
 
 impl Default for ScenarioConfig {
@@ -115,6 +140,7 @@ impl Default for ScenarioConfig {
             physics_hz: 1000,
             params: None,
             world: crate::WorldConfig::default(),
+            command_path: CommandPath::Radio,
         }
     }
 }

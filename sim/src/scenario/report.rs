@@ -81,9 +81,39 @@ pub struct ScenarioReport {
     /// Collision: pushes detected within the detection window.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub detected: Option<usize>,
-    /// Collision: detections not matching any push.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub false_detections: Option<usize>,
+    /// Collision and landing events inside the scored window with no physical cause (no push,
+    /// drone contact, box or floor contact within 0.6 s before; a landing event outside a
+    /// commanded landing), all drones (`scenario::score`).
+    pub false_detections: usize,
+    /// Of `false_detections`, landing events outside a landing.
+    pub false_landings: usize,
+    /// A drone hit the floor, a box or another drone at more than 1 m/s, tilted beyond 90°,
+    /// or was not in the state the scenario expected (at the end of the scored window, landed
+    /// at the end).
+    pub crashed: bool,
+    /// What crashed first, and when.
+    pub crash_reason: Option<String>,
+    /// When the first crash happened [s].
+    pub crash_t_s: Option<f64>,
+    /// Collision scenarios: mean delay from push start to its detection [s].
+    pub detection_delay_mean_s: Option<f64>,
+    /// Collision scenarios: largest delay from push start to its detection [s].
+    pub detection_delay_max_s: Option<f64>,
+    /// Collision scenarios: mean angle between the estimated direction `c_d` and the push
+    /// force [deg].
+    pub direction_error_mean_deg: Option<f64>,
+    /// Collision scenarios: largest angle between `c_d` and the push force [deg].
+    pub direction_error_max_deg: Option<f64>,
+    /// Largest tilt the streamed setpoints' accelerations need, `atan(|a_xy| / (g + a_z))`,
+    /// over the scored window [deg] (`None`: no setpoint streamed while scored).
+    pub required_tilt_deg: Option<f64>,
+    /// Smallest distance between two drones' centres over the scored window, from simulator
+    /// truth [m] (`None`: one drone, or more than 32).
+    pub min_separation_m: Option<f64>,
+    /// Command packets lost on every radio try (dropped).
+    pub radio_dropped: u64,
+    /// Command packets sent through the radio path.
+    pub radio_sent: u64,
     /// Wall-clock time of the run [s].
     pub wall_s: f64,
     /// Drone 0's time series for plots (not printed in `--json`).

@@ -5,14 +5,20 @@
 //! 100 Hz, over each scenario's scored window, against the firmware's filtered desired
 //! position `p_d` and against the raw commanded setpoint.
 
+use super::radio_path::RadioPath;
 use super::report::{ScenarioEvent, ScenarioReport, TraceSample};
+use super::score::{self, Cause, CrashSample, ScoredEvent, ScoredKind, ScorerInput};
 use super::stick::{StickIntegrator, Sticks};
-use super::{ScenarioConfig, ScenarioName};
+use super::{CommandPath, ScenarioConfig, ScenarioName};
 use crate::config::{BoxObstacle, ConfigError, DroneSpawn, WorldConfig};
-use crate::world::{Push, World};
+use crate::world::{MocapLink, Push, World};
 use std::time::Instant;
 use swarmdeck_firmware::math::{Quat, Vec3};
-use swarmdeck_firmware::{Command, EventKind, FlightState, Setpoint};
+use swarmdeck_firmware::{Command, EventKind, FlightState, Setpoint, YawSetpoint};
+use swarmdeck_protocol::commander::{FullState, MetaCommand, Setpoint as WireSetpoint};
+use swarmdeck_protocol::high_level::{GoTo, HighLevel, TakeoffLand};
+use swarmdeck_protocol::supervisor::SupervisorCommand;
+use swarmdeck_protocol::Uplink;
 
 /// Grid spacing between drones [m].
 const SPACING_M: f32 = 2.0;
@@ -39,6 +45,8 @@ pub fn run(name: ScenarioName, config: &ScenarioConfig) -> Result<ScenarioReport
         ScenarioName::Manual => manual(&mut run),
         ScenarioName::Landing => landing(&mut run),
         ScenarioName::Collision => collision(&mut run),
+        ScenarioName::CollisionHard => collision_hard(&mut run),
+        ScenarioName::Swarm => swarm(&mut run),
     }
     let mut report = run.finish(name, config);
     report.wall_s = started.elapsed().as_secs_f64();
@@ -54,6 +62,10 @@ struct Score {
     count: u64,
     max_tilt_rad: f64,
 }
+
+/// Minimum separation between drone centres is tracked for runs of at most this many drones
+/// (it is quadratic in the count).
+const SEPARATION_MAX_DRONES: usize = 32;
 
 struct Run {
     world: World,
@@ -71,6 +83,82 @@ struct Run {
     samples_per_stream: u32,
     sample_index: u64,
     report: ScenarioReport,
+    /// The uplink of commands (`None`: handed to the firmware directly).
+    radio: Option<RadioPath>,
+    /// Pushes and contacts, for the false-detection matching.
+    causes: Vec<Cause>,
+    /// Start of each drone's current contact run (floor, box or drone) [s].
+    contact_since: Vec<Option<f64>>,
+    /// Land commands `(t [s], drone)`.
+    land_commands: Vec<(f64, usize)>,
+    /// First crash `(t [s], drone, reason)`.
+    crash: Option<(f64, usize, String)>,
+    /// Largest tilt the streamed setpoints need over the scored window [deg].
+    required_tilt_deg: Option<f64>,
+    /// Smallest distance between drone centres over the scored window [m].
+    min_separation_m: Option<f64>,
+    /// The state every drone should be in while scored (`None`: not checked).
+    expected: Option<FlightState>,
+}
+
+/// The CRTP packets a ground station sends for `command` (as the server's `encode_action`):
+/// take-off is arm then a high-level take-off, land the high-level land, go-to the high-level
+/// go-to, a setpoint a full-state setpoint (heading as a yaw quaternion), stop-streaming the
+/// notify-setpoint-stop. `None`: no packet form here (sent directly).
+fn encode_command(command: &Command) -> Option<Vec<Vec<u8>>> {
+    let hl = |height_m: f32| TakeoffLand {
+        group_mask: 0,
+        height_m,
+        yaw_rad: 0.0,
+        use_current_yaw: true,
+        duration_s: 2.0,
+    };
+    let packets = match *command {
+        Command::Takeoff { height_m } => vec![
+            Uplink::Supervisor(SupervisorCommand::Arm(true)),
+            Uplink::HighLevel(HighLevel::Takeoff(hl(height_m))),
+        ],
+        Command::Land => vec![Uplink::HighLevel(HighLevel::Land(hl(0.0)))],
+        Command::GoTo {
+            position_m,
+            yaw_rad,
+        } => vec![Uplink::HighLevel(HighLevel::GoTo(GoTo {
+            group_mask: 0,
+            relative: false,
+            linear: false,
+            pos_m: position_m.to_array(),
+            yaw_rad,
+            duration_s: 2.0,
+        }))],
+        Command::StopStreaming => vec![Uplink::Meta(MetaCommand::NotifySetpointsStop {
+            remain_valid_ms: 0,
+        })],
+        Command::Setpoint(p) => {
+            let YawSetpoint::Angle(yaw) = p.yaw else {
+                return None;
+            };
+            let half = yaw * 0.5;
+            let quat = [0.0, 0.0, half.sin(), half.cos()];
+            let fs = FullState::from_si(
+                p.position_m.to_array(),
+                p.velocity_m_s.to_array(),
+                p.acceleration_m_s2.to_array(),
+                quat,
+                [0.0; 3],
+            );
+            vec![Uplink::Setpoint(WireSetpoint::FullState(fs))]
+        }
+        _ => return None,
+    };
+    Some(
+        packets
+            .iter()
+            .map(|u| {
+                let (bytes, len) = u.encode().to_bytes();
+                bytes.get(..len).unwrap_or_default().to_vec()
+            })
+            .collect(),
+    )
 }
 
 impl Run {
@@ -83,7 +171,10 @@ impl Run {
         }
         let n = config.drones;
         let side = (n as f32).sqrt().ceil() as usize;
-        let homes: Vec<Vec3> = (0..n)
+        let homes: Vec<Vec3> = if name == ScenarioName::Swarm {
+            swarm_homes()
+        } else {
+            (0..n)
             .map(|i| {
                 Vec3::new(
                     (i % side) as f32 * SPACING_M,
@@ -91,7 +182,9 @@ impl Run {
                     0.0,
                 )
             })
-            .collect();
+            .collect()
+        };
+        let n = homes.len();
         let mut wc = WorldConfig {
             seed: config.seed,
             physics_hz: config.physics_hz,
@@ -123,7 +216,17 @@ impl Run {
         let axis = wc.mocap.tilt_axis.try_normalize().unwrap_or(Vec3::X);
         let mocap_from_world = Quat::from_axis_angle(axis, wc.mocap.tilt_deg.to_radians());
         let physics_hz = wc.physics_hz;
-        let world = World::new(wc, &spawns)?;
+        let radio = (config.command_path == CommandPath::Radio).then(|| {
+            RadioPath::new(
+                f64::from(wc.radio.latency_s),
+                f64::from(wc.radio.loss),
+                config.seed,
+            )
+        });
+        let mut world = World::new(wc, &spawns)?;
+        if radio.is_some() {
+            world.set_mocap_link(MocapLink::Crtp);
+        }
         let steps_per_sample = u64::from((physics_hz / SAMPLE_HZ).max(1));
         Ok(Self {
             world,
@@ -140,6 +243,14 @@ impl Run {
             samples_per_stream: SAMPLE_HZ / STREAM_HZ,
             sample_index: 0,
             report: ScenarioReport::default(),
+            radio,
+            causes: Vec::new(),
+            contact_since: vec![None; n],
+            land_commands: Vec::new(),
+            crash: None,
+            required_tilt_deg: None,
+            min_separation_m: None,
+            expected: None,
         })
     }
 
@@ -157,12 +268,45 @@ impl Run {
         self.mocap_from_world.rotate(Vec3::new(h.x, h.y, z))
     }
 
-    fn command_all(&mut self, mut command: impl FnMut(&Self, usize) -> Command) {
-        for i in 0..self.drones() {
-            let c = command(self, i);
-            // A refused command is recorded as an event; scenarios never panic on it.
-            if let Err(e) = self.world.command(i, c) {
-                let t = self.t();
+    /// Sends `c` to drone `i`: through the radio path (CRTP bytes, delivered after the latency
+    /// unless lost on every try) or directly. A refused command is recorded as an event;
+    /// scenarios never panic on it.
+    fn send(&mut self, i: usize, c: Command) {
+        let t = self.t();
+        if c == Command::Land {
+            self.land_commands.push((t, i));
+        }
+        if self.scoring
+            && let Command::Setpoint(p) = c
+        {
+            let need = score::required_tilt_deg(p.acceleration_m_s2);
+            self.required_tilt_deg = Some(self.required_tilt_deg.unwrap_or(0.0).max(need));
+        }
+        if let Some(radio) = &mut self.radio
+            && let Some(packets) = encode_command(&c)
+        {
+            for bytes in packets {
+                radio.send(t, i, bytes);
+            }
+            return;
+        }
+        if let Err(e) = self.world.command(i, c) {
+            self.events.push(ScenarioEvent {
+                t_s: t,
+                drone: i,
+                kind: format!("command_refused:{e:?}"),
+            });
+        }
+    }
+
+    /// Hands every packet due by now to its drone.
+    fn deliver(&mut self) {
+        let t = self.t();
+        let Some(radio) = &mut self.radio else {
+            return;
+        };
+        while let Some((i, bytes)) = radio.pop_due(t + 1e-9) {
+            if let Err(e) = self.world.crtp_receive(i, &bytes) {
                 self.events.push(ScenarioEvent {
                     t_s: t,
                     drone: i,
@@ -172,12 +316,38 @@ impl Run {
         }
     }
 
+    /// Runs `steps` physics steps, delivering radio packets at the step they arrive.
+    fn run_steps(&mut self, steps: u64) {
+        let hz = f64::from(self.world.config().physics_hz);
+        let mut left = steps;
+        while left > 0 {
+            self.deliver();
+            let k = match self.radio.as_ref().and_then(RadioPath::next_arrival_s) {
+                Some(a) => (((a - self.t()) * hz).ceil().max(1.0) as u64).min(left),
+                None => left,
+            };
+            self.world.run_steps(k);
+            left -= k;
+        }
+        self.deliver();
+    }
+
+    fn command_all(&mut self, mut command: impl FnMut(&Self, usize) -> Command) {
+        for i in 0..self.drones() {
+            let c = command(self, i);
+            self.send(i, c);
+        }
+    }
+
     fn start_scoring(&mut self) {
         self.scoring = true;
         self.window[0] = self.t();
     }
 
     fn stop_scoring(&mut self) {
+        if let Some(state) = self.expected {
+            self.check_state(state);
+        }
         self.scoring = false;
         self.window[1] = self.t();
     }
@@ -199,11 +369,11 @@ impl Run {
                 let t = self.t();
                 for i in 0..self.drones() {
                     if let Some(c) = stream(self, i, t) {
-                        let _ = self.world.command(i, c);
+                        self.send(i, c);
                     }
                 }
             }
-            self.world.run_steps(self.steps_per_sample);
+            self.run_steps(self.steps_per_sample);
             self.sample_index += 1;
             self.sample();
             if until(self) {
@@ -218,6 +388,20 @@ impl Run {
 
     fn wait_until(&mut self, secs: f64, until: impl FnMut(&Self) -> bool) {
         self.advance(secs, |_, _, _| None, until);
+    }
+
+    /// Records a crash if a drone is not in `state` (the scenario expected it there).
+    fn check_state(&mut self, state: FlightState) {
+        let t = self.t();
+        for i in 0..self.drones() {
+            let now = self.world.firmware(i).map(|f| f.state());
+            // A drone reacting to a collision is flying.
+            let flying_alike = state == FlightState::Flying
+                && now == Some(FlightState::CollisionReaction);
+            if now != Some(state) && !flying_alike && self.crash.is_none() {
+                self.crash = Some((t, i, format!("in state {now:?}, expected {state:?}")));
+            }
+        }
     }
 
     fn all_in(&self, state: FlightState) -> bool {
@@ -242,6 +426,38 @@ impl Run {
             let tel = fw.telemetry();
             let p = self.mocap_from_world.rotate(truth.position_m);
             let z_axis = truth.world_from_body.z_axis();
+            let contact = truth.floor_contact || truth.box_contact.is_some() || truth.drone_contact;
+            match (contact, self.contact_since[i]) {
+                (true, None) => self.contact_since[i] = Some(t),
+                (false, Some(start)) => {
+                    self.causes.push(Cause {
+                        drone: i,
+                        start_s: start,
+                        end_s: t,
+                        push_direction: None,
+                    });
+                    self.contact_since[i] = None;
+                }
+                _ => {}
+            }
+            if self.scoring && self.crash.is_none() {
+                let what = if truth.drone_contact {
+                    "drone"
+                } else if truth.box_contact.is_some() {
+                    "box"
+                } else {
+                    "floor"
+                };
+                let sample = CrashSample {
+                    speed_m_s: truth.velocity_m_s.norm(),
+                    tilt_deg: z_axis.z.clamp(-1.0, 1.0).acos().to_degrees(),
+                    contact,
+                    contact_what: what,
+                };
+                if let Some(reason) = score::crash_reason(&sample) {
+                    self.crash = Some((t, i, reason));
+                }
+            }
             if self.scoring {
                 let s = &mut self.scores[i];
                 let e = p - tel.position_desired_m;
@@ -272,6 +488,38 @@ impl Run {
                 });
             }
         }
+        self.track_separation();
+    }
+
+    /// Schedules `push` and records it as a cause (its direction in the mocap frame).
+    fn add_push(&mut self, push: Push) {
+        if self.world.add_push(push).is_ok() {
+            self.report.pushes.get_or_insert(0);
+            self.causes.push(Cause {
+                drone: push.drone,
+                start_s: push.start_s,
+                end_s: push.start_s + push.duration_s,
+                push_direction: Some(self.mocap_from_world.rotate(push.force_n)),
+            });
+        }
+    }
+
+    /// Updates the smallest separation between drone centres (simulator truth).
+    fn track_separation(&mut self) {
+        let n = self.drones();
+        if !self.scoring || !(2..=SEPARATION_MAX_DRONES).contains(&n) {
+            return;
+        }
+        let pos: Vec<Vec3> = (0..n)
+            .filter_map(|i| self.world.ground_truth(i).map(|g| g.position_m))
+            .collect();
+        let mut min = self.min_separation_m.unwrap_or(f64::INFINITY);
+        for a in 0..pos.len() {
+            for b in a + 1..pos.len() {
+                min = min.min(f64::from((pos[a] - pos[b]).norm()));
+            }
+        }
+        self.min_separation_m = Some(min);
     }
 
     /// Takes off every drone to `height_m` and waits for all to finish (or the timeout).
@@ -290,6 +538,8 @@ impl Run {
         if self.scoring {
             self.stop_scoring();
         }
+        // Every scenario ends landed.
+        self.check_state(FlightState::Landed);
         let mut axis = [0.0f64; 3];
         let (mut raw, mut count, mut tilt) = (0.0f64, 0u64, 0.0f64);
         for s in &self.scores {
@@ -308,7 +558,62 @@ impl Run {
             .map(|s| (s.sum_axis[0] / s.count as f64).hypot(s.sum_axis[1] / s.count as f64))
             .collect();
         let offset_xy_m = offsets.iter().sum::<f64>() / offsets.len().max(1) as f64;
+        let t_end = self.t();
+        for i in 0..self.drones() {
+            if let Some(start) = self.contact_since[i].take() {
+                self.causes.push(Cause {
+                    drone: i,
+                    start_s: start,
+                    end_s: t_end,
+                    push_direction: None,
+                });
+            }
+        }
+        let input = ScorerInput {
+            events: self
+                .raw_events
+                .iter()
+                .filter_map(|&(t_s, drone, k)| {
+                    let kind = match k {
+                        EventKind::CollisionDetected { direction } => {
+                            ScoredKind::Collision { direction }
+                        }
+                        EventKind::LandingDetected => ScoredKind::Landing,
+                        _ => return None,
+                    };
+                    Some(ScoredEvent { t_s, drone, kind })
+                })
+                .collect(),
+            causes: self.causes.clone(),
+            land_commands: self.land_commands.clone(),
+            window_s: self.window,
+        };
+        let m = score::match_events(&input);
         let mut r = std::mem::take(&mut self.report);
+        r.false_detections = m.false_detections;
+        r.false_landings = m.false_landings;
+        if r.pushes.is_some() {
+            r.pushes = Some(m.pushes);
+            r.detected = Some(m.detected);
+            let mean = |v: &[f64]| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
+            let max = |v: &[f64]| v.iter().cloned().reduce(f64::max);
+            r.detection_delay_mean_s = mean(&m.delays_s);
+            r.detection_delay_max_s = max(&m.delays_s);
+            r.direction_error_mean_deg = mean(&m.direction_errors_deg);
+            r.direction_error_max_deg = max(&m.direction_errors_deg);
+        }
+        if let Some((t, i, reason)) = self.crash.take() {
+            r.crashed = true;
+            r.crash_t_s = Some(t);
+            r.crash_reason = Some(format!("drone {i} at {t:.2} s: {reason}"));
+        }
+        if let Some(radio) = &self.radio {
+            r.radio_sent = radio.sent;
+            r.radio_dropped = radio.dropped;
+        }
+        r.required_tilt_deg = self.required_tilt_deg;
+        r.min_separation_m = self.min_separation_m;
+        let _ = name;
         r.scenario = name.name().into();
         r.seed = config.seed;
         r.controller = config.controller.name().into();
@@ -331,6 +636,7 @@ fn hover(run: &mut Run) {
     run.takeoff(HOVER_HEIGHT_M);
     // The first second after the take-off completes lets the force observer settle.
     run.wait(1.0);
+    run.expected = Some(FlightState::Flying);
     run.start_scoring();
     run.wait(19.0);
     run.stop_scoring();
@@ -343,6 +649,7 @@ fn step(run: &mut Run) {
     run.wait(2.0);
     let corners = [Vec3::ZERO, Vec3::X, Vec3::X + Vec3::Y, Vec3::Y, Vec3::ZERO];
     let mut max_overshoot = 0.0f64;
+    run.expected = Some(FlightState::Flying);
     run.start_scoring();
     for k in 0..4 {
         let (from, to) = (corners[k], corners[k + 1]);
@@ -371,8 +678,49 @@ fn step(run: &mut Run) {
     run.land();
 }
 
-/// The scripted stick profile: smooth, reaching full deflection (1.5 m/s) on each axis.
+/// Length of the smooth part of the manual profile [s].
+const MANUAL_SMOOTH_S: f64 = 30.0;
+/// The harsh part after it: `(duration [s], forward, left, yaw_left)` held each, switched as a
+/// step (full-deflection snaps, full stops, a reversal, yaw while translating).
+const MANUAL_SNAPS: [(f64, f32, f32, f32); 9] = [
+    (2.0, 1.0, 0.0, 0.0),
+    (2.0, 0.0, 0.0, 0.0),
+    (2.0, 0.0, 1.0, 0.0),
+    (2.0, 0.0, -1.0, 0.0),
+    (2.0, 0.0, 0.0, 0.0),
+    (3.0, -0.7, 0.0, 1.0),
+    (2.0, 0.0, 0.0, 0.0),
+    (2.0, 0.7, 0.7, -1.0),
+    (2.0, 0.0, 0.0, 0.0),
+];
+
+/// The manual stick profile: [`smooth_sticks`] for 30 s, then [`MANUAL_SNAPS`].
 fn stick_profile(t: f64) -> Sticks {
+    if t < MANUAL_SMOOTH_S {
+        return smooth_sticks(t);
+    }
+    let mut start = MANUAL_SMOOTH_S;
+    for (len, forward, left, yaw_left) in MANUAL_SNAPS {
+        if t < start + len {
+            return Sticks {
+                forward,
+                left,
+                up: 0.0,
+                yaw_left,
+            };
+        }
+        start += len;
+    }
+    Sticks::default()
+}
+
+/// Duration of the manual profile [s].
+fn manual_duration_s() -> f64 {
+    MANUAL_SMOOTH_S + MANUAL_SNAPS.iter().map(|s| s.0).sum::<f64>()
+}
+
+/// The smooth stick profile, reaching full deflection (1.5 m/s) on each axis.
+fn smooth_sticks(t: f64) -> Sticks {
     let tau = core::f64::consts::TAU;
     let forward = (tau * t / 10.0).sin();
     let left = (tau * t / 7.5).sin() * (tau * t / 30.0).sin().abs().sqrt();
@@ -385,7 +733,8 @@ fn stick_profile(t: f64) -> Sticks {
     }
 }
 
-/// Manual: the stick profile drives the setpoint through [`StickIntegrator`] for 30 s.
+/// Manual: the stick profile drives the setpoint through [`StickIntegrator`]: 30 s smooth, then
+/// 19 s of snaps, stops and yaw while translating.
 fn manual(run: &mut Run) {
     run.takeoff(HOVER_HEIGHT_M);
     run.wait(2.0);
@@ -398,9 +747,10 @@ fn manual(run: &mut Run) {
         .collect();
     let dt = 1.0 / STREAM_HZ as f32;
     let t0 = run.t();
+    run.expected = Some(FlightState::Flying);
     run.start_scoring();
     run.advance(
-        30.0,
+        manual_duration_s(),
         |_, i, t| {
             Some(Command::Setpoint(
                 sticks[i].update(stick_profile(t - t0), dt),
@@ -469,11 +819,9 @@ fn landing(run: &mut Run) {
 fn collision(run: &mut Run) {
     const PUSHES: usize = 8;
     const PERIOD_S: f64 = 7.0;
-    const DETECT_WINDOW_S: f64 = 0.6;
     run.takeoff(HOVER_HEIGHT_M);
     run.wait(3.0);
     let first = run.t() + 1.0;
-    let mut pushes = Vec::new();
     for i in 0..run.drones() {
         for k in 0..PUSHES {
             let angle = k as f32 * core::f32::consts::TAU * 3.0 / 8.0;
@@ -482,33 +830,211 @@ fn collision(run: &mut Run) {
                 start_s: first + k as f64 * PERIOD_S,
                 duration_s: 0.25,
                 force_n: Vec3::new(angle.cos(), angle.sin(), 0.0) * 0.06,
+                point_body_m: None,
             };
-            if run.world.add_push(push).is_ok() {
-                pushes.push(push);
-            }
+            run.add_push(push);
         }
     }
+    run.expected = Some(FlightState::Flying);
     run.start_scoring();
     run.wait(PUSHES as f64 * PERIOD_S + 1.0);
     run.stop_scoring();
-    let detections: Vec<(f64, usize)> = run
-        .raw_events
-        .iter()
-        .filter(|(_, _, k)| matches!(k, EventKind::CollisionDetected { .. }))
-        .map(|&(t, d, _)| (t, d))
-        .collect();
-    let mut matched = vec![false; detections.len()];
-    let mut detected = 0;
-    for p in &pushes {
-        if let Some(j) = detections.iter().enumerate().position(|(j, &(t, d))| {
-            !matched[j] && d == p.drone && t >= p.start_s && t <= p.start_s + DETECT_WINDOW_S
-        }) {
-            matched[j] = true;
-            detected += 1;
+    run.land();
+}
+
+/// Collision-hard: short (20 ms) bumps of up to 0.3 N, vertical and off-centre pushes, a push
+/// while streaming a moving setpoint and one just after the detector re-arms.
+///
+/// Sizes (peak force of the half-sine, duration): a nano-quad bumping a wall or another drone
+/// meets a few tens of mN to about 0.3 N over 20–250 ms.
+/// 1. 0.30 N, 20 ms, horizontal (+x): a sharp bump (impulse 3.8 mN·s, Δv ≈ 0.12 m/s).
+/// 2. 0.10 N, 20 ms, horizontal (−y): a light tap (Δv ≈ 0.04 m/s).
+/// 3. 0.20 N, 50 ms, straight down: something landing on top.
+/// 4. 0.20 N, 50 ms, straight up: a bump from below.
+/// 5. 0.15 N, 100 ms, horizontal (+y) at (+30, +30, +20) mm from the centre of mass: off-centre,
+///    so it also yaws and tilts the drone.
+/// 6. 0.15 N, 50 ms, horizontal (+y) while flying a 1.2 m line along x at up to 0.63 m/s.
+/// 7. 0.08 N, 100 ms, horizontal (−x), 1.6 s after the reaction to push 6 ended (just after
+///    the 1.5 s re-arm).
+fn collision_hard(run: &mut Run) {
+    const PERIOD_S: f64 = 6.0;
+    run.takeoff(HOVER_HEIGHT_M);
+    run.wait(3.0);
+    run.expected = Some(FlightState::Flying);
+    run.start_scoring();
+    let fixed: [(Vec3, f64, Option<Vec3>); 5] = [
+        (Vec3::new(0.30, 0.0, 0.0), 0.02, None),
+        (Vec3::new(0.0, -0.10, 0.0), 0.02, None),
+        (Vec3::new(0.0, 0.0, -0.20), 0.05, None),
+        (Vec3::new(0.0, 0.0, 0.20), 0.05, None),
+        (
+            Vec3::new(0.0, 0.15, 0.0),
+            0.10,
+            Some(Vec3::new(0.03, 0.03, 0.02)),
+        ),
+    ];
+    let first = run.t() + 1.0;
+    for i in 0..run.drones() {
+        for (k, &(force_n, duration_s, point_body_m)) in fixed.iter().enumerate() {
+            run.add_push(Push {
+                drone: i,
+                start_s: first + k as f64 * PERIOD_S,
+                duration_s,
+                force_n,
+                point_body_m,
+            });
         }
     }
-    run.report.pushes = Some(pushes.len());
-    run.report.detected = Some(detected);
-    run.report.false_detections = Some(matched.iter().filter(|m| !**m).count());
+    run.wait(fixed.len() as f64 * PERIOD_S + 1.0);
+    // 6: a push in the middle of a streamed 1.2 m move along x (smooth, 3 s).
+    let t0 = run.t();
+    const MOVE_S: f64 = 3.0;
+    const MOVE_M: f32 = 1.2;
+    for i in 0..run.drones() {
+        run.add_push(Push {
+            drone: i,
+            start_s: t0 + 0.5 * MOVE_S,
+            duration_s: 0.05,
+            force_n: Vec3::new(0.0, 0.15, 0.0),
+            point_body_m: None,
+        });
+    }
+    let rot = run.mocap_from_world;
+    run.advance(
+        MOVE_S + 3.0,
+        |r, i, t| {
+            let s = ((t - t0) / MOVE_S).clamp(0.0, 1.0);
+            let (p, v, a) = smooth_move(s, MOVE_S);
+            let home = r.home_in_mocap(i, HOVER_HEIGHT_M);
+            let dir = rot.rotate(Vec3::X * MOVE_M);
+            Some(Command::Setpoint(Setpoint {
+                position_m: home + dir * p,
+                velocity_m_s: dir * v,
+                acceleration_m_s2: dir * a,
+                yaw: YawSetpoint::Angle(0.0),
+            }))
+        },
+        |_| false,
+    );
+    run.command_all(|_, _| Command::StopStreaming);
+    // 7: 1.6 s after each drone's last reaction ended (re-arm after 1.5 s).
+    run.wait_until(4.0, |r| {
+        (0..r.drones()).all(|i| r.world.firmware(i).is_some_and(|f| f.state() == FlightState::Flying))
+    });
+    let now = run.t();
+    for i in 0..run.drones() {
+        let done = run
+            .raw_events
+            .iter()
+            .rev()
+            .find(|(_, d, k)| *d == i && *k == EventKind::CollisionReactionDone)
+            .map_or(now, |e| e.0);
+        run.add_push(Push {
+            drone: i,
+            start_s: (done + 1.6).max(now + 0.01),
+            duration_s: 0.10,
+            force_n: Vec3::new(-0.08, 0.0, 0.0),
+            point_body_m: None,
+        });
+    }
+    run.wait(5.0);
+    run.stop_scoring();
+    run.land();
+}
+
+/// A smooth (cosine) move over `s ∈ [0, 1]` of a segment lasting `len_s` [s]: fraction of the
+/// way, its rate [1/s] and its second derivative [1/s²].
+fn smooth_move(s: f64, len_s: f64) -> (f32, f32, f32) {
+    let pi = core::f64::consts::PI;
+    let p = 0.5 * (1.0 - (pi * s).cos());
+    let v = 0.5 * pi / len_s * (pi * s).sin();
+    let a = 0.5 * (pi / len_s).powi(2) * (pi * s).cos();
+    if s >= 1.0 {
+        return (1.0, 0.0, 0.0);
+    }
+    (p as f32, v as f32, a as f32)
+}
+
+/// The swarm's spawn points on the floor (world frame) [m]: see [`swarm`].
+fn swarm_homes() -> Vec<Vec3> {
+    SWARM.iter().map(|l| Vec3::new(l.0[0], l.0[1], 0.0)).collect()
+}
+
+/// The swarm: `(start x/y [m], height [m], goal x/y [m])` per drone.
+/// - 0, 1: swap sides along x at 0.6 m, 0.6 m apart sideways (pass each other).
+/// - 2, 3: swap sides along y at 1.2 m, crossing 0 and 1's paths 0.6 m above them.
+/// - 4: crosses 0.4 m above drone 5, which hovers at 0.6 m.
+/// - 6 hovers at 1.2 m; 7 flies in under it and lands there (0.6 m below it, then on the floor).
+const SWARM: [([f32; 2], f32, [f32; 2]); 8] = [
+    ([-1.5, 0.3], 0.6, [1.5, 0.3]),
+    ([1.5, -0.3], 0.6, [-1.5, -0.3]),
+    ([0.3, -1.5], 1.2, [0.3, 1.5]),
+    ([-0.3, 1.5], 1.2, [-0.3, -1.5]),
+    ([-1.5, 2.7], 1.0, [1.5, 2.7]),
+    ([0.0, 2.7], 0.6, [0.0, 2.7]),
+    ([0.0, -2.7], 1.2, [0.0, -2.7]),
+    ([0.8, -2.7], 0.6, [0.0, -2.7]),
+];
+
+/// Swarm: 8 drones (whatever `drones` says) take off to their heights, cross over 6 s, hold,
+/// then drone 7 lands under drone 6 while the others hover; scored from the start of the
+/// crossing until drone 7 has landed.
+fn swarm(run: &mut Run) {
+    const CROSS_S: f64 = 6.0;
+    const LANDER: usize = 7;
+    run.wait(0.5);
+    run.command_all(|_, i| Command::Takeoff {
+        height_m: SWARM.get(i).map_or(HOVER_HEIGHT_M, |l| l.1),
+    });
+    run.wait_until(TAKEOFF_TIMEOUT_S, |r| r.all_in(FlightState::Flying));
+    run.wait(2.0);
+    let rot = run.mocap_from_world;
+    let target = move |i: usize, s: f64| -> Setpoint {
+        let Some(&(a, h, b)) = SWARM.get(i) else {
+            return Setpoint::position(Vec3::ZERO, 0.0);
+        };
+        let (from, to) = (Vec3::new(a[0], a[1], h), Vec3::new(b[0], b[1], h));
+        let (p, v, acc) = smooth_move(s, CROSS_S);
+        let d = to - from;
+        Setpoint {
+            position_m: rot.rotate(from + d * p),
+            velocity_m_s: rot.rotate(d * v),
+            acceleration_m_s2: rot.rotate(d * acc),
+            yaw: YawSetpoint::Angle(0.0),
+        }
+    };
+    run.start_scoring();
+    let t0 = run.t();
+    run.advance(
+        CROSS_S + 2.0,
+        |_, i, t| Some(Command::Setpoint(target(i, (t - t0) / CROSS_S))),
+        |_| false,
+    );
+    run.send(LANDER, Command::StopStreaming);
+    run.send(LANDER, Command::Land);
+    run.advance(
+        LAND_TIMEOUT_S,
+        |_, i, _| (i != LANDER).then(|| Command::Setpoint(target(i, 1.0))),
+        |r| {
+            r.world
+                .firmware(LANDER)
+                .is_some_and(|f| f.state() == FlightState::Landed)
+        },
+    );
+    // The lander must be down, every other drone flying.
+    let t = run.t();
+    for i in 0..run.drones() {
+        let want = if i == LANDER {
+            FlightState::Landed
+        } else {
+            FlightState::Flying
+        };
+        let now = run.world.firmware(i).map(|f| f.state());
+        if now != Some(want) && run.crash.is_none() {
+            run.crash = Some((t, i, format!("in state {now:?}, expected {want:?}")));
+        }
+    }
+    run.stop_scoring();
+    run.command_all(|_, _| Command::StopStreaming);
     run.land();
 }
