@@ -64,7 +64,7 @@ enum Command {
 
 #[derive(Debug, clap::Args)]
 struct ScenarioArgs {
-    /// Scenario to fly: hover, step, manual, landing or collision.
+    /// Scenario to fly: hover, step, manual, landing, collision, collision-hard or swarm.
     #[arg(value_name = "NAME", value_parser = parse_scenario_name)]
     name: ScenarioName,
     /// RNG seed: the same seed gives the same run.
@@ -366,7 +366,35 @@ fn summary(report: &ScenarioReport) -> String {
             ratio.unwrap_or_default()
         );
     }
-    let _ = writeln!(out, "max tilt:  {:.2}°", report.max_tilt_deg);
+    let needed = report
+        .required_tilt_deg
+        .map(|t| format!(" (the setpoints need {t:.2}°)"))
+        .unwrap_or_default();
+    let _ = writeln!(out, "max tilt:  {:.2}° flown{needed}", report.max_tilt_deg);
+    let _ = writeln!(
+        out,
+        "false:     {} false detections ({} of them landings)",
+        report.false_detections, report.false_landings
+    );
+    let crash = if report.crashed {
+        format!(
+            "CRASHED: {}",
+            report.crash_reason.as_deref().unwrap_or("no reason recorded")
+        )
+    } else {
+        "no".to_owned()
+    };
+    let _ = writeln!(out, "crashed:   {crash}");
+    if let Some(sep) = report.min_separation_m {
+        let _ = writeln!(out, "min sep:   {sep:.3} m between drone centres");
+    }
+    if report.radio_sent > 0 {
+        let _ = writeln!(
+            out,
+            "radio:     {} command packets, {} dropped",
+            report.radio_sent, report.radio_dropped
+        );
+    }
     // Counts per kind, in order of first appearance.
     let mut kinds: Vec<(&str, usize)> = Vec::new();
     for event in &report.events {
@@ -421,14 +449,36 @@ fn summary(report: &ScenarioReport) -> String {
             secs(report.detected_t_s)
         );
     }
-    if report.pushes.is_some() || report.detected.is_some() || report.false_detections.is_some() {
+    if report.pushes.is_some() || report.detected.is_some() {
         let count = |n: Option<usize>| n.map_or_else(|| "n/a".to_owned(), |n| n.to_string());
         let _ = writeln!(
             out,
             "collision: {} pushes, {} detected, {} false detections",
             count(report.pushes),
             count(report.detected),
-            count(report.false_detections)
+            report.false_detections
+        );
+        let pair = |mean: Option<f64>, max: Option<f64>, scale: f64, unit: &str| match (mean, max) {
+            (Some(mean), Some(max)) => {
+                format!("mean {:.1} {unit}, max {:.1} {unit}", mean * scale, max * scale)
+            }
+            _ => "n/a".to_owned(),
+        };
+        let _ = writeln!(
+            out,
+            "           delay {}; direction error {}",
+            pair(
+                report.detection_delay_mean_s,
+                report.detection_delay_max_s,
+                1000.0,
+                "ms"
+            ),
+            pair(
+                report.direction_error_mean_deg,
+                report.direction_error_max_deg,
+                1.0,
+                "°"
+            )
         );
     }
     let _ = writeln!(out, "wall:      {:.3} s", report.wall_s);
@@ -664,7 +714,12 @@ mod tests {
         report.motors_stopped = Some(true);
         report.pushes = Some(8);
         report.detected = Some(7);
-        report.false_detections = Some(0);
+        report.false_detections = 0;
+        report.detection_delay_mean_s = Some(0.05);
+        report.detection_delay_max_s = Some(0.08);
+        report.direction_error_mean_deg = Some(10.0);
+        report.direction_error_max_deg = Some(20.0);
+        report.required_tilt_deg = Some(12.0);
         report.max_overshoot_m = Some(0.05);
         report.max_overshoot_ratio = Some(0.05);
         let text = summary(&report);
@@ -672,6 +727,13 @@ mod tests {
         assert!(text.contains("motors stopped: yes"));
         assert!(text.contains("8 pushes, 7 detected, 0 false detections"));
         assert!(text.contains("5.0 % of the step"));
+        assert!(text.contains("delay mean 50.0 ms, max 80.0 ms"), "{text}");
+        assert!(text.contains("direction error mean 10.0 °, max 20.0 °"), "{text}");
+        assert!(text.contains("the setpoints need 12.00°"), "{text}");
+        assert!(text.contains("crashed:   no"), "{text}");
+        report.crashed = true;
+        report.crash_reason = Some("drone 1 at 3.00 s: floor contact at 2.00 m/s".into());
+        assert!(summary(&report).contains("CRASHED: drone 1 at 3.00 s"));
         report.events = [
             "takeoff_complete",
             "collision_detected",

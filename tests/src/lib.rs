@@ -40,18 +40,25 @@ pub fn describe(reports: &[ScenarioReport]) -> String {
         .iter()
         .map(|r| {
             format!(
-                "seed {} rmse {:.4} raw {:.4} offset {:.4} overshoot {:?} tilt {:.1} contact {:?} detected {:?} pushes {:?}/{:?} false {:?}",
+                "seed {} rmse {:.4} raw {:.4} offset {:.4} overshoot {:?} tilt {:.1} (needs {:?}) contact {:?} detected {:?} pushes {:?}/{:?} false {} crash {:?} delay {:?}/{:?} s dir err {:?}/{:?} deg min sep {:?}",
                 r.seed,
                 r.rmse_m,
                 r.rmse_raw_m,
                 r.offset_xy_m,
                 r.max_overshoot_m,
                 r.max_tilt_deg,
+                r.required_tilt_deg,
                 r.contact_t_s,
                 r.detected_t_s,
                 r.detected,
                 r.pushes,
-                r.false_detections
+                r.false_detections,
+                r.crash_reason,
+                r.detection_delay_mean_s,
+                r.detection_delay_max_s,
+                r.direction_error_mean_deg,
+                r.direction_error_max_deg,
+                r.min_separation_m
             )
         })
         .collect::<Vec<_>>()

@@ -95,7 +95,7 @@ fn pushes_are_detected_and_quiet_hover_raises_no_event() {
         );
         assert_eq!(
             r.false_detections,
-            Some(0),
+            0,
             "false detections:\n{}",
             describe(&reports)
         );
