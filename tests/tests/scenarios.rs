@@ -257,3 +257,119 @@ fn a_refused_configuration_is_an_error_not_a_silent_default() {
         assert!(scenario::run(ScenarioName::Hover, &bad).is_err(), "{bad:?}");
     }
 }
+
+#[test]
+fn every_scenario_reports_failures_and_the_full_controller_does_not_crash() {
+    for name in ScenarioName::ALL {
+        let reports = run_seeds(name, Controller::Full, &SEEDS[..2], 2);
+        for r in &reports {
+            assert!(!r.crashed, "{name:?} crashed:\n{}", describe(&reports));
+            assert!(
+                r.false_landings <= r.false_detections,
+                "{name:?}:\n{}",
+                describe(&reports)
+            );
+            // The count agrees with the events: no more false ones than collision and landing
+            // events in the scored window.
+            let [w0, w1] = r.scored_window_s;
+            let in_window = r
+                .events
+                .iter()
+                .filter(|e| e.t_s >= w0 && e.t_s <= w1)
+                .filter(|e| e.kind == "collision_detected" || e.kind == "landing_detected")
+                .count();
+            assert!(r.false_detections <= in_window, "{name:?}");
+        }
+    }
+}
+
+#[test]
+fn collision_hard_is_detected_with_short_delay_and_a_good_direction() {
+    let reports = run_seeds(ScenarioName::CollisionHard, Controller::Full, &SEEDS[..4], 2);
+    for r in &reports {
+        // Seven pushes per drone, all in the scored window.
+        assert_eq!(r.pushes, Some(14), "{}", describe(&reports));
+        assert!(
+            r.detected.unwrap_or(0) >= 13,
+            "too few hard pushes detected:\n{}",
+            describe(&reports)
+        );
+        let (Some(mean), Some(max)) = (r.detection_delay_mean_s, r.detection_delay_max_s) else {
+            panic!("no delay reported:\n{}", describe(&reports));
+        };
+        assert!(
+            mean > 0.0 && mean <= max && max <= 0.1,
+            "{}",
+            describe(&reports)
+        );
+        let dir = r.direction_error_max_deg.unwrap_or(180.0);
+        assert!(dir <= 30.0, "direction error:\n{}", describe(&reports));
+        assert_eq!(r.false_detections, 0, "{}", describe(&reports));
+    }
+}
+
+#[test]
+fn the_gentle_collision_scenario_reports_delay_and_direction_too() {
+    let reports = run_seeds(ScenarioName::Collision, Controller::Full, &SEEDS[..2], 1);
+    for r in &reports {
+        assert!(r.detection_delay_max_s.is_some_and(|d| d > 0.0 && d <= 0.6));
+        assert!(r.direction_error_mean_deg.is_some_and(|d| d < 20.0));
+    }
+}
+
+#[test]
+fn manual_reports_the_tilt_its_profile_needs_next_to_the_tilt_flown() {
+    let reports = run_seeds(ScenarioName::Manual, Controller::Full, &SEEDS[..2], 1);
+    for r in &reports {
+        // The stick integrator limits the setpoint acceleration to 4 m/s²: atan(4 / 9.81).
+        let need = r.required_tilt_deg.expect("manual streams setpoints");
+        assert!((need - 22.18).abs() < 0.5, "{}", describe(&reports));
+        assert!(r.max_tilt_deg >= need * 0.8, "{}", describe(&reports));
+    }
+}
+
+#[test]
+fn the_swarm_crosses_without_touching() {
+    let reports = run_seeds(ScenarioName::Swarm, Controller::Full, &SEEDS[..3], 1);
+    for r in &reports {
+        assert_eq!(r.drones, 8);
+        // Drone 4 passes 0.4 m above drone 5 by design; nothing comes closer.
+        let sep = r.min_separation_m.expect("multi-drone runs report the separation");
+        assert!(sep > 0.3 && sep < 0.45, "{}", describe(&reports));
+        assert!(!r.crashed, "{}", describe(&reports));
+        assert!(r.rmse_m < 0.05, "{}", describe(&reports));
+        assert_eq!(r.false_detections, 0, "{}", describe(&reports));
+        let landed_7 = r
+            .events
+            .iter()
+            .any(|e| e.drone == 7 && e.kind == "landing_detected");
+        assert!(landed_7, "drone 7 lands under drone 6");
+    }
+}
+
+#[test]
+fn commands_cross_a_lossy_radio_and_the_direct_path_is_kept() {
+    use swarmdeck_sim::scenario::CommandPath;
+    let fly = |loss: f32, command_path| {
+        let mut config = ScenarioConfig {
+            seed: 5,
+            command_path,
+            ..ScenarioConfig::default()
+        };
+        config.world.radio.loss = loss;
+        config.world.radio.latency_s = 0.004;
+        swarmdeck_tests::fly(ScenarioName::Step, &config)
+    };
+    let lossy = fly(0.3, CommandPath::Radio);
+    assert!(lossy.radio_sent > 1000, "{}", lossy.radio_sent);
+    assert!(lossy.rmse_m < 0.263, "{}", describe(&[lossy.clone()]));
+    assert_eq!(fly(0.3, CommandPath::Radio).trace, lossy.trace);
+    // Every try lost: nothing arrives, the drone never takes off, and that is a crash
+    // ("not in the expected state").
+    let dead = fly(1.0, CommandPath::Radio);
+    assert_eq!(dead.radio_dropped, dead.radio_sent);
+    assert!(dead.crashed, "{}", describe(&[dead.clone()]));
+    let direct = fly(1.0, CommandPath::Direct);
+    assert_eq!(direct.radio_sent, 0);
+    assert!(!direct.crashed && direct.rmse_m < 0.263);
+}

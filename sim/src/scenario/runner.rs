@@ -276,8 +276,10 @@ impl Run {
         if c == Command::Land {
             self.land_commands.push((t, i));
         }
+        // Position-only setpoints (the step scenario's) command no acceleration: no figure.
         if self.scoring
             && let Command::Setpoint(p) = c
+            && (p.velocity_m_s != Vec3::ZERO || p.acceleration_m_s2 != Vec3::ZERO)
         {
             let need = score::required_tilt_deg(p.acceleration_m_s2);
             self.required_tilt_deg = Some(self.required_tilt_deg.unwrap_or(0.0).max(need));
@@ -1035,6 +1037,9 @@ fn swarm(run: &mut Run) {
         }
     }
     run.stop_scoring();
-    run.command_all(|_, _| Command::StopStreaming);
-    run.land();
+    for i in (0..run.drones()).filter(|&i| i != LANDER) {
+        run.send(i, Command::StopStreaming);
+        run.send(i, Command::Land);
+    }
+    run.wait_until(LAND_TIMEOUT_S, |r| r.all_in(FlightState::Landed));
 }
