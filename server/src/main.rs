@@ -379,7 +379,10 @@ fn summary(report: &ScenarioReport) -> String {
     let crash = if report.crashed {
         format!(
             "CRASHED: {}",
-            report.crash_reason.as_deref().unwrap_or("no reason recorded")
+            report
+                .crash_reason
+                .as_deref()
+                .unwrap_or("no reason recorded")
         )
     } else {
         "no".to_owned()
@@ -460,7 +463,11 @@ fn summary(report: &ScenarioReport) -> String {
         );
         let pair = |mean: Option<f64>, max: Option<f64>, scale: f64, unit: &str| match (mean, max) {
             (Some(mean), Some(max)) => {
-                format!("mean {:.1} {unit}, max {:.1} {unit}", mean * scale, max * scale)
+                format!(
+                    "mean {:.1} {unit}, max {:.1} {unit}",
+                    mean * scale,
+                    max * scale
+                )
             }
             _ => "n/a".to_owned(),
         };
@@ -728,7 +735,10 @@ mod tests {
         assert!(text.contains("8 pushes, 7 detected, 0 false detections"));
         assert!(text.contains("5.0 % of the step"));
         assert!(text.contains("delay mean 50.0 ms, max 80.0 ms"), "{text}");
-        assert!(text.contains("direction error mean 10.0 °, max 20.0 °"), "{text}");
+        assert!(
+            text.contains("direction error mean 10.0 °, max 20.0 °"),
+            "{text}"
+        );
         assert!(text.contains("the setpoints need 12.00°"), "{text}");
         assert!(text.contains("crashed:   no"), "{text}");
         report.crashed = true;

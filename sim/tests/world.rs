@@ -181,6 +181,39 @@ fn hover_thrust_balances_weight() {
 }
 
 #[test]
+fn an_off_centre_push_turns_the_drone_and_a_centred_one_does_not() {
+    // A 0.1 N push along +y for 50 ms, at the centre of mass and 30 mm ahead of it (+x body):
+    // r × F = +z, so the drone yaws counter-clockwise; the centred push leaves it level.
+    let turn = |point_body_m| {
+        let mut w = hovering_world(1.0, false);
+        let t0 = w.time_s();
+        w.add_push(Push {
+            drone: 0,
+            start_s: t0 + 0.01,
+            duration_s: 0.05,
+            force_n: Vec3::new(0.0, 0.1, 0.0),
+            point_body_m,
+        })
+        .expect("valid push");
+        w.run_for(0.08);
+        gt(&w, 0).body_rate_rad_s
+    };
+    let centred = turn(None);
+    let off = turn(Some(Vec3::new(0.03, 0.0, 0.0)));
+    assert!(centred.norm() < 1e-3, "{centred:?}");
+    assert!(off.z > 0.1, "{off:?}");
+    let mut w = hovering_world(1.0, false);
+    let bad = Push {
+        drone: 0,
+        start_s: 0.0,
+        duration_s: 0.1,
+        force_n: Vec3::X,
+        point_body_m: Some(Vec3::new(f32::NAN, 0.0, 0.0)),
+    };
+    assert!(w.add_push(bad).is_err());
+}
+
+#[test]
 fn rotor_drag_decelerates_a_hovering_drone() {
     let mut w = hovering_world(1.0, true);
     let t0 = w.time_s();

@@ -129,7 +129,11 @@ mod tests {
         let arrived = (0..1000).filter(|_| lossy.send(0.0, 0, vec![0])).count();
         // 0.5^11 ≈ 0.05 % dropped; about one retry per packet.
         assert!(arrived >= 995, "{arrived}");
-        assert!(lossy.retries > 700 && lossy.retries < 1300, "{}", lossy.retries);
+        assert!(
+            lossy.retries > 700 && lossy.retries < 1300,
+            "{}",
+            lossy.retries
+        );
         // A retried packet arrives later than the latency alone.
         let mut late = RadioPath::new(0.0, 0.5, 7);
         let mut latest = 0.0f64;
@@ -147,7 +151,9 @@ mod tests {
     fn the_same_seed_gives_the_same_deliveries() {
         let run = |seed| {
             let mut r = RadioPath::new(0.001, 0.7, seed);
-            (0..200).map(|_| r.send(0.0, 0, vec![0])).collect::<Vec<_>>()
+            (0..200)
+                .map(|_| r.send(0.0, 0, vec![0]))
+                .collect::<Vec<_>>()
         };
         assert_eq!(run(3), run(3));
         assert_ne!(run(3), run(4));

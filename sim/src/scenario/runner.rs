@@ -15,10 +15,10 @@ use crate::world::{MocapLink, Push, World};
 use std::time::Instant;
 use swarmdeck_firmware::math::{Quat, Vec3};
 use swarmdeck_firmware::{Command, EventKind, FlightState, Setpoint, YawSetpoint};
+use swarmdeck_protocol::Uplink;
 use swarmdeck_protocol::commander::{FullState, MetaCommand, Setpoint as WireSetpoint};
 use swarmdeck_protocol::high_level::{GoTo, HighLevel, TakeoffLand};
 use swarmdeck_protocol::supervisor::SupervisorCommand;
-use swarmdeck_protocol::Uplink;
 
 /// Grid spacing between drones [m].
 const SPACING_M: f32 = 2.0;
@@ -175,14 +175,14 @@ impl Run {
             swarm_homes()
         } else {
             (0..n)
-            .map(|i| {
-                Vec3::new(
-                    (i % side) as f32 * SPACING_M,
-                    (i / side) as f32 * SPACING_M,
-                    0.0,
-                )
-            })
-            .collect()
+                .map(|i| {
+                    Vec3::new(
+                        (i % side) as f32 * SPACING_M,
+                        (i / side) as f32 * SPACING_M,
+                        0.0,
+                    )
+                })
+                .collect()
         };
         let n = homes.len();
         let mut wc = WorldConfig {
@@ -398,8 +398,8 @@ impl Run {
         for i in 0..self.drones() {
             let now = self.world.firmware(i).map(|f| f.state());
             // A drone reacting to a collision is flying.
-            let flying_alike = state == FlightState::Flying
-                && now == Some(FlightState::CollisionReaction);
+            let flying_alike =
+                state == FlightState::Flying && now == Some(FlightState::CollisionReaction);
             if now != Some(state) && !flying_alike && self.crash.is_none() {
                 self.crash = Some((t, i, format!("in state {now:?}, expected {state:?}")));
             }
@@ -921,7 +921,11 @@ fn collision_hard(run: &mut Run) {
     run.command_all(|_, _| Command::StopStreaming);
     // 7: 1.6 s after each drone's last reaction ended (re-arm after 1.5 s).
     run.wait_until(4.0, |r| {
-        (0..r.drones()).all(|i| r.world.firmware(i).is_some_and(|f| f.state() == FlightState::Flying))
+        (0..r.drones()).all(|i| {
+            r.world
+                .firmware(i)
+                .is_some_and(|f| f.state() == FlightState::Flying)
+        })
     });
     let now = run.t();
     for i in 0..run.drones() {
@@ -959,7 +963,10 @@ fn smooth_move(s: f64, len_s: f64) -> (f32, f32, f32) {
 
 /// The swarm's spawn points on the floor (world frame) [m]: see [`swarm`].
 fn swarm_homes() -> Vec<Vec3> {
-    SWARM.iter().map(|l| Vec3::new(l.0[0], l.0[1], 0.0)).collect()
+    SWARM
+        .iter()
+        .map(|l| Vec3::new(l.0[0], l.0[1], 0.0))
+        .collect()
 }
 
 /// The swarm: `(start x/y [m], height [m], goal x/y [m])` per drone.

@@ -183,7 +183,10 @@ pub struct CrashSample {
 /// [`CRASH_TILT_DEG`].
 pub fn crash_reason(s: &CrashSample) -> Option<String> {
     if !s.tilt_deg.is_finite() || s.tilt_deg > CRASH_TILT_DEG {
-        return Some(format!("tilt {:.0}° beyond {CRASH_TILT_DEG:.0}°", s.tilt_deg));
+        return Some(format!(
+            "tilt {:.0}° beyond {CRASH_TILT_DEG:.0}°",
+            s.tilt_deg
+        ));
     }
     if s.contact && !(s.speed_m_s <= CRASH_SPEED_M_S) {
         return Some(format!(
