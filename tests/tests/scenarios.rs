@@ -369,13 +369,17 @@ fn commands_cross_a_lossy_radio_and_the_direct_path_is_kept() {
     };
     let lossy = fly(0.3, CommandPath::Radio);
     assert!(lossy.radio_sent > 1000, "{}", lossy.radio_sent);
-    assert!(lossy.rmse_m < 0.263, "{}", describe(&[lossy.clone()]));
+    assert!(
+        lossy.rmse_m < 0.263,
+        "{}",
+        describe(std::slice::from_ref(&lossy))
+    );
     assert_eq!(fly(0.3, CommandPath::Radio).trace, lossy.trace);
     // Every try lost: nothing arrives, the drone never takes off, and that is a crash
     // ("not in the expected state").
     let dead = fly(1.0, CommandPath::Radio);
     assert_eq!(dead.radio_dropped, dead.radio_sent);
-    assert!(dead.crashed, "{}", describe(&[dead.clone()]));
+    assert!(dead.crashed, "{}", describe(std::slice::from_ref(&dead)));
     let direct = fly(0.0, CommandPath::Direct);
     assert_eq!(direct.radio_sent, 0);
     assert!(!direct.crashed && direct.rmse_m < 0.263);

@@ -188,7 +188,7 @@ pub fn crash_reason(s: &CrashSample) -> Option<String> {
             s.tilt_deg
         ));
     }
-    if s.contact && !(s.speed_m_s <= CRASH_SPEED_M_S) {
+    if s.contact && (s.speed_m_s > CRASH_SPEED_M_S || s.speed_m_s.is_nan()) {
         return Some(format!(
             "{} contact at {:.2} m/s (above {CRASH_SPEED_M_S} m/s)",
             s.contact_what, s.speed_m_s
