@@ -186,6 +186,39 @@ fn hover_thrust_balances_weight() {
 }
 
 #[test]
+fn an_off_centre_push_turns_the_drone_and_a_centred_one_does_not() {
+    // A 0.1 N push along +y for 50 ms, at the centre of mass and 30 mm ahead of it (+x body):
+    // r × F = +z, so the drone yaws counter-clockwise; the centred push leaves it level.
+    let turn = |point_body_m| {
+        let mut w = hovering_world(1.0, false);
+        let t0 = w.time_s();
+        w.add_push(Push {
+            drone: 0,
+            start_s: t0 + 0.01,
+            duration_s: 0.05,
+            force_n: Vec3::new(0.0, 0.1, 0.0),
+            point_body_m,
+        })
+        .expect("valid push");
+        w.run_for(0.08);
+        gt(&w, 0).body_rate_rad_s
+    };
+    let centred = turn(None);
+    let off = turn(Some(Vec3::new(0.03, 0.0, 0.0)));
+    assert!(centred.norm() < 1e-3, "{centred:?}");
+    assert!(off.z > 0.1, "{off:?}");
+    let mut w = hovering_world(1.0, false);
+    let bad = Push {
+        drone: 0,
+        start_s: 0.0,
+        duration_s: 0.1,
+        force_n: Vec3::X,
+        point_body_m: Some(Vec3::new(f32::NAN, 0.0, 0.0)),
+    };
+    assert!(w.add_push(bad).is_err());
+}
+
+#[test]
 fn rotor_drag_decelerates_a_hovering_drone() {
     let mut w = hovering_world(1.0, true);
     let t0 = w.time_s();
@@ -194,6 +227,7 @@ fn rotor_drag_decelerates_a_hovering_drone() {
         start_s: t0 + 0.05,
         duration_s: 0.1,
         force_n: Vec3::new(0.05, 0.0, 0.0),
+        point_body_m: None,
     })
     .expect("valid push");
     w.run_for(0.2);
@@ -250,6 +284,7 @@ fn a_box_side_stops_a_drone() {
         start_s: 0.0,
         duration_s: 0.05,
         force_n: Vec3::new(2.0, 0.0, 0.0),
+        point_body_m: None,
     })
     .expect("valid push");
     w.run_for(2.0);
@@ -290,6 +325,7 @@ fn a_push_gives_its_half_sine_impulse() {
         start_s: 0.1,
         duration_s: 0.2,
         force_n: f,
+        point_body_m: None,
     })
     .expect("valid push");
     w.run_for(0.5);
@@ -303,7 +339,8 @@ fn a_push_gives_its_half_sine_impulse() {
             drone: 5,
             start_s: 0.0,
             duration_s: 0.1,
-            force_n: f
+            force_n: f,
+            point_body_m: None,
         })
         .is_err()
     );
@@ -312,7 +349,8 @@ fn a_push_gives_its_half_sine_impulse() {
             drone: 0,
             start_s: f64::NAN,
             duration_s: 0.1,
-            force_n: f
+            force_n: f,
+            point_body_m: None,
         })
         .is_err()
     );
@@ -321,7 +359,8 @@ fn a_push_gives_its_half_sine_impulse() {
             drone: 0,
             start_s: 0.0,
             duration_s: 0.0,
-            force_n: f
+            force_n: f,
+            point_body_m: None,
         })
         .is_err()
     );
@@ -486,6 +525,7 @@ fn trajectory(config: &WorldConfig, threads: usize, n: usize) -> Vec<GroundTruth
             start_s: 0.1 + i as f64 * 0.01,
             duration_s: 0.1,
             force_n: Vec3::X * 0.05,
+            point_body_m: None,
         };
         w.add_push(push).expect("push");
     }
