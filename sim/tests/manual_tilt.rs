@@ -183,7 +183,7 @@ fn print_margins() {
             let pushes: usize = reports.iter().map(|r| r.pushes.unwrap_or(0)).sum();
             let false_det: usize = reports
                 .iter()
-                .map(|r| r.false_detections.unwrap_or(0))
+                .map(|r| r.false_detections)
                 .sum();
             println!(
                 "| {} | {} | {} | {} | {} | {} | {} | {} | {missed} of {pushes} | {false_det} |",

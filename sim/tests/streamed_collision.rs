@@ -57,6 +57,7 @@ fn push(w: &mut World) -> Vec3 {
         start_s: w.time_s() + 0.1,
         duration_s: 0.25,
         force_n: force,
+        point_body_m: None,
     })
     .expect("push");
     force
