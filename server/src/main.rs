@@ -62,6 +62,23 @@ enum Command {
         #[command(subcommand)]
         bench: BenchCommand,
     },
+    /// Fly every scenario under every perturbation of the robustness matrix (both controllers,
+    /// several seeds) and print the markdown table that `cargo xtask robustness` writes into
+    /// BENCHMARKS.md.
+    Robustness(RobustnessArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct RobustnessArgs {
+    /// Seeds, comma-separated; each flies every cell once.
+    #[arg(long, value_delimiter = ',', default_value = "1,2,3")]
+    seeds: Vec<u64>,
+    /// Drones per run (the swarm scenario always flies its own 8).
+    #[arg(long, default_value_t = 4, value_parser = parse_scenario_drones)]
+    drones: usize,
+    /// Only these scenarios (comma-separated names); all by default.
+    #[arg(long, value_delimiter = ',', value_parser = parse_scenario_name)]
+    scenarios: Vec<ScenarioName>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -228,8 +245,35 @@ fn run(cli: Cli) -> Result<()> {
             bench: BenchCommand::Sim(args),
         }) => run_bench_sim(&args),
         Some(Command::LinkCheck { links }) => run_links(&links),
+        Some(Command::Robustness(args)) => run_robustness(&args),
         None => cli_serve::run(cli.serve),
     }
+}
+
+fn run_robustness(args: &RobustnessArgs) -> Result<()> {
+    use swarmdeck_sim::robustness::{self, MatrixConfig};
+    if args.seeds.is_empty() {
+        anyhow::bail!("--seeds needs at least one seed");
+    }
+    let mut config = MatrixConfig {
+        seeds: args.seeds.clone(),
+        drones: args.drones,
+        ..MatrixConfig::default()
+    };
+    if !args.scenarios.is_empty() {
+        config.scenarios = args.scenarios.clone();
+    }
+    let started = std::time::Instant::now();
+    let matrix = robustness::run(&config).context("flying the robustness matrix")?;
+    let (pass, total) = matrix.passed();
+    eprintln!(
+        "robustness: {pass} of {total} cells pass ({:.0} s)",
+        started.elapsed().as_secs_f64()
+    );
+    let mut stdout = std::io::stdout().lock();
+    write!(stdout, "{}", matrix.to_markdown())?;
+    stdout.flush()?;
+    Ok(())
 }
 
 fn parse_link_uri(text: &str) -> Result<LinkUri, String> {

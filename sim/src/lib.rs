@@ -74,6 +74,7 @@ pub mod link_model;
 pub mod motor;
 mod noise;
 pub mod radio;
+pub mod robustness;
 pub mod scenario;
 mod sensors;
 mod world;

@@ -181,10 +181,7 @@ fn print_margins() {
                 .map(|r| r.pushes.unwrap_or(0) - r.detected.unwrap_or(0))
                 .sum();
             let pushes: usize = reports.iter().map(|r| r.pushes.unwrap_or(0)).sum();
-            let false_det: usize = reports
-                .iter()
-                .map(|r| r.false_detections)
-                .sum();
+            let false_det: usize = reports.iter().map(|r| r.false_detections).sum();
             println!(
                 "| {} | {} | {} | {} | {} | {} | {} | {} | {missed} of {pushes} | {false_det} |",
                 name.name(),
