@@ -292,7 +292,7 @@ static KEYS: &[Key] = &[
         "imu.delay_s",
         "s",
         0.0,
-        0.05,
+        0.03,
         F32,
         "delay of the IMU samples the firmware reads",
         |c| c.imu.delay_s

@@ -65,7 +65,7 @@ fn cases() -> Vec<(&'static str, &'static str, fn(&WorldConfig) -> bool)> {
             c.imu.gyro_bias_walk_rad_s2 == 0.001
         }),
         ("imu.vibration_m_s2", "2", |c| c.imu.vibration_m_s2 == 2.0),
-        ("imu.delay_s", "0.002", |c| c.imu.delay_s == 0.002),
+        ("imu.delay_s", "0.006", |c| c.imu.delay_s == 0.006),
         ("mocap.rate_hz", "500", |c| c.mocap.rate_hz == 500),
         ("mocap.latency_s", "0.02", |c| c.mocap.latency_s == 0.02),
         ("mocap.jitter_s", "0.003", |c| c.mocap.jitter_s == 0.003),
@@ -93,8 +93,8 @@ fn cases() -> Vec<(&'static str, &'static str, fn(&WorldConfig) -> bool)> {
             c.env.wind_m_s == Vec3::new(1.0, -0.5, 0.0)
         }),
         ("env.gust_m_s", "0.4", |c| c.env.gust_m_s == 0.4),
-        ("env.ground_effect", "true", |c| c.env.ground_effect),
-        ("env.downwash", "true", |c| c.env.downwash),
+        ("env.ground_effect", "false", |c| !c.env.ground_effect),
+        ("env.downwash", "false", |c| !c.env.downwash),
         ("env.rotor_drag", "false", |c| !c.env.rotor_drag),
         ("radio.loss", "0.1", |c| c.radio.loss == 0.1),
         ("radio.latency_s", "0.004", |c| c.radio.latency_s == 0.004),
@@ -320,6 +320,14 @@ fn the_docs_list_exactly_the_keys() {
         .collect();
     let table: Vec<&str> = keys().iter().map(|k| k.name).collect();
     assert_eq!(documented, table, "docs/world-file.md's key table");
+    // Ranges and defaults too: the table in the docs is the generated one, row for row
+    // (`cargo test -p swarmdeck-sim --lib print_markdown -- --ignored --nocapture` prints it).
+    let rows: Vec<&str> = text.lines().filter(|l| l.starts_with("| `")).collect();
+    let generated = keys_markdown();
+    let expected: Vec<&str> = generated.lines().filter(|l| l.starts_with("| `")).collect();
+    for (doc, row) in rows.iter().zip(&expected) {
+        assert_eq!(doc, row, "docs/world-file.md row is stale");
+    }
 }
 
 #[test]
