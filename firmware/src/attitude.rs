@@ -135,10 +135,70 @@ impl AttitudeController {
     }
 }
 
+/// Beyond the paper: a first-order lead `(1 + τ_l s)/(1 + τ_f s)` on the roll and pitch torque
+/// command, which cancels most of the motors' lag `1/(1 + τ s)` for any `τ` near `τ_l` and keeps
+/// its high-frequency gain at `τ_l/τ_f`.
+///
+/// Written as `y = g x + (1 − g) u` with `g = τ_l/τ_f` and `u` the input low-passed by `τ_f`
+/// (zero-order hold, exact). Yaw passes unchanged.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TorqueLead {
+    /// Low-passed roll/pitch torque `u` [N·m].
+    low: Vec3,
+}
+
+impl TorqueLead {
+    /// Restarts at `torque_nm` [N·m] (steady state: output = input).
+    pub fn reset(&mut self, torque_nm: Vec3) {
+        self.low = torque_nm.finite_or_zero();
+    }
+
+    /// One update with lead `lead_s` [s] and filter `filter_s` [s] at `dt_s` [s]; `lead_s` = 0
+    /// passes `torque_nm` [N·m] through.
+    pub fn update(&mut self, torque_nm: Vec3, lead_s: f32, filter_s: f32, dt_s: f32) -> Vec3 {
+        if lead_s <= 0.0 || filter_s <= 0.0 {
+            self.low = torque_nm;
+            return torque_nm;
+        }
+        let a = 1.0 - libm::expf(-dt_s / filter_s);
+        self.low += (torque_nm - self.low) * a;
+        if !self.low.is_finite() {
+            self.low = Vec3::ZERO;
+        }
+        let g = lead_s / filter_s;
+        let y = torque_nm * g + self.low * (1.0 - g);
+        Vec3::new(y.x, y.y, torque_nm.z).finite_or_zero()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::math::tests_support::unit_quaternions;
+
+    #[test]
+    fn torque_lead_cancels_a_matching_motor_lag() {
+        // A step through the lead, then a first-order motor lag of τ = τ_l: the output follows
+        // the lead's own filter (τ_f) instead of the slow motor.
+        let (tau_l, tau_f, dt) = (0.05f32, 0.01f32, 0.002f32);
+        let mut lead = TorqueLead::default();
+        let (mut with, mut without) = (0.0f32, 0.0f32);
+        let keep = libm::expf(-dt / tau_l);
+        for _ in 0..25 {
+            let y = lead.update(Vec3::new(1.0, 1.0, 1.0), tau_l, tau_f, dt);
+            assert_eq!(y.z, 1.0, "yaw passes unchanged");
+            with = y.x + (with - y.x) * keep;
+            without = 1.0 + (without - 1.0) * keep;
+        }
+        // After 50 ms: the bare motor is at 63 %, the compensated one above 95 %.
+        assert!(without < 0.65 && with > 0.95, "{without} {with}");
+        // Off: a pass-through.
+        let mut off = TorqueLead::default();
+        assert_eq!(
+            off.update(Vec3::splat(2.0), 0.0, tau_f, dt),
+            Vec3::splat(2.0)
+        );
+    }
 
     fn gains(critically_damped: bool) -> AttitudeGains {
         AttitudeGains {

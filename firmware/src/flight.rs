@@ -8,7 +8,7 @@
 
 use crate::ahrs::AhrsGains;
 use crate::allocation::{Allocation, Allocator};
-use crate::attitude::{AttitudeController, AttitudeGains};
+use crate::attitude::{AttitudeController, AttitudeGains, TorqueLead};
 use crate::detect::{CollisionDetector, CollisionGains, landing_detected};
 use crate::estimator::Estimator;
 use crate::filters::ThirdOrderFilter;
@@ -117,6 +117,8 @@ pub struct Firmware {
     supervisor: Supervisor,
     // Control.
     attitude: AttitudeController,
+    /// Motor-lag lead on the roll/pitch torque command (`att.leadTau`).
+    torque_lead: TorqueLead,
     position: PositionController,
     collision: CollisionDetector,
     allocation: Allocation,
@@ -150,6 +152,7 @@ impl Firmware {
             setpoints: Setpoints::default(),
             supervisor: Supervisor::default(),
             attitude: AttitudeController::default(),
+            torque_lead: TorqueLead::default(),
             collision: CollisionDetector::default(),
             allocation: Allocation::default(),
             motor_model_n: [0.0; 4],
@@ -238,6 +241,7 @@ impl Firmware {
             self.estimator.gyro_filtered,
             &self.derived.attitude,
         );
+        self.torque_lead.reset(Vec3::ZERO);
         self.collision.reset();
         self.supervisor
             .reset_collision(self.params.collision_rearm_s);
@@ -604,6 +608,12 @@ impl Firmware {
         let tau = self
             .attitude
             .update(self.attitude_desired, world_from_body, gyro, g, DT_ATT_S);
+        let tau = self.torque_lead.update(
+            tau,
+            self.params.att_lead_s,
+            self.params.att_lead_filter_s,
+            DT_ATT_S,
+        );
         self.allocation = self.derived.allocator.allocate(self.thrust_n, tau);
         // What the motors actually give lags what they are asked for; the observers compare
         // the measured motion with this modelled output (with `model.motorTau` = 0, the paper,

@@ -142,6 +142,8 @@ param_table! {
     battery_low_v: "pm.lowV" ["V"] (2.5, 4.2) = 3.2, "Low-battery threshold on the sag-compensated voltage (stock: 3.2 V).";
     battery_r_ohm: "pm.rInt" ["Ω"] (0.0, 1.0) = 0.12, "Battery internal resistance used to compensate sag with the measured current.";
     pos_gap_predict: "pos.gapPredict" ["-"] (0.0, 1.0) = 0.0, "Feed the measurement filter the last pose extrapolated over its age with the filter rate (through mocap dropouts) instead of the held pose (0 = paper).";
+    att_lead_s: "att.leadTau" ["s"] (0.0, 0.2) = 0.0, "Lead time constant of the roll/pitch torque command's motor-lag compensation (1 + τ_l s)/(1 + τ_f s) (0 = paper: none).";
+    att_lead_filter_s: "att.leadFilter" ["s"] (0.001, 0.1) = 0.01, "Filter time constant τ_f of that lead (bounds its high-frequency gain to τ_l/τ_f).";
 }
 
 impl Params {
@@ -202,6 +204,8 @@ impl Params {
             land_fdo_z: 15.0,
             motor_tau_s: 0.03,
             pos_mass_adapt: 1.0,
+            att_lead_s: 0.05,
+            att_lead_filter_s: 0.01,
             ..Self::default()
         }
     }

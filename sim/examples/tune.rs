@@ -1,0 +1,65 @@
+//! Scratch tuning driver.
+use swarmdeck_sim::scenario::{self, Controller, ScenarioConfig, ScenarioName};
+use swarmdeck_sim::world_file::WorldFile;
+use swarmdeck_sim::*;
+fn main() {
+    // tune SCEN SEEDS "world sets;..." "variant1" "variant2" ...  (variant: k=v,k=v or "-")
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let scen = ScenarioName::parse(&args[0]).unwrap();
+    let seeds: u64 = args[1].parse().unwrap();
+    let mut world = WorldConfig::default();
+    if args[2] != "-" {
+        let mut wf = WorldFile::new();
+        for s in args[2].split(';') {
+            wf.set(s).unwrap();
+        }
+        wf.apply(&mut world).unwrap();
+    }
+    for v in &args[3..] {
+        let mut params = Controller::Full.params();
+        if v != "-" {
+            for kv in v.split(',') {
+                let (k, x) = kv.split_once('=').unwrap();
+                params.set(k, x.parse().unwrap()).unwrap();
+            }
+        }
+        let mut out = Vec::new();
+        let (mut sum, mut worst, mut tilt, mut fd) = (0.0, 0.0f64, 0.0f64, 0usize);
+        let mut extra = String::new();
+        for seed in 1..=seeds {
+            let r = scenario::run(
+                scen,
+                &ScenarioConfig {
+                    seed,
+                    drones: 4,
+                    controller: Controller::Full,
+                    params: Some(params),
+                    world: world.clone(),
+                    ..ScenarioConfig::default()
+                },
+            )
+            .unwrap();
+            sum += r.rmse_m;
+            worst = worst.max(r.rmse_m);
+            tilt = tilt.max(r.max_tilt_deg);
+            fd += r.false_detections.unwrap_or(0);
+            if let (Some(p), Some(d)) = (r.pushes, r.detected) {
+                extra += &format!(" {d}/{p}");
+            }
+            if let (Some(c), Some(d)) = (r.contact_t_s, r.detected_t_s) {
+                extra += &format!(" L{:.2}", d - c);
+            }
+            if let Some(o) = r.max_overshoot_ratio {
+                extra += &format!(" o{:.2}", o);
+            }
+            out.push(format!("{:.3}", r.rmse_m));
+        }
+        println!(
+            "{v:50} mean {:.4} worst {:.4} tilt {:.1} fd {fd} | {} |{extra}",
+            sum / seeds as f64,
+            worst,
+            tilt,
+            out.join(" ")
+        );
+    }
+}
