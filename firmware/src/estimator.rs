@@ -47,7 +47,19 @@ pub(crate) struct Estimator {
     sum_count: u32,
     /// Mean world-frame specific force over the last position period [m/s²].
     pub mean_specific_force_world: Vec3,
+    /// Beyond the paper (`pos.outlierGate`): a pose further than this from the last accepted one
+    /// extrapolated with [`Estimator::gate_velocity_m_s`] is dropped as an outlier, as if lost
+    /// [m] (0: every pose accepted).
+    pub outlier_gate_m: f32,
+    /// Velocity the gate extrapolates with (the position filter's rate, set at 100 Hz) [m/s].
+    pub gate_velocity_m_s: Vec3,
+    /// Poses dropped by the gate in a row; after [`GATE_MAX_REJECTS`] the next is accepted
+    /// whatever it says (the drone really is elsewhere, or the gate lost track).
+    gate_rejects: u32,
 }
+
+/// Consecutive poses the outlier gate may drop before it accepts one anyway.
+pub(crate) const GATE_MAX_REJECTS: u32 = 4;
 
 impl Estimator {
     /// An estimator with no pose yet, the gyro low-pass at `gyro_lpf_hz` [Hz], run every
@@ -66,6 +78,27 @@ impl Estimator {
             sum_thrust_world_n: Vec3::ZERO,
             sum_count: 0,
             mean_specific_force_world: Vec3::ZERO,
+            outlier_gate_m: 0.0,
+            gate_velocity_m_s: Vec3::ZERO,
+            gate_rejects: 0,
+        }
+    }
+
+    /// Whether the outlier gate drops a pose at `position_m` [m] taken `dt_s` [s] per tick.
+    fn gate_rejects_pose(&mut self, position_m: Vec3, dt_s: f32) -> bool {
+        if self.outlier_gate_m <= 0.0 || !self.has_pose || self.pose_age_ticks > 100 {
+            self.gate_rejects = 0;
+            return false;
+        }
+        let v = self.gate_velocity_m_s.finite_or_zero();
+        let predicted = self.pose_position_m + v * (self.pose_age_ticks as f32 * dt_s);
+        let off = (position_m - predicted).norm();
+        if off > self.outlier_gate_m && self.gate_rejects < GATE_MAX_REJECTS {
+            self.gate_rejects += 1;
+            true
+        } else {
+            self.gate_rejects = 0;
+            false
         }
     }
 
@@ -106,7 +139,8 @@ impl Estimator {
         match input.pose {
             Some(pose)
                 if pose.position_m.is_finite()
-                    && pose.position_m.norm_squared() < position_limit_m * position_limit_m =>
+                    && pose.position_m.norm_squared() < position_limit_m * position_limit_m
+                    && !self.gate_rejects_pose(pose.position_m, dt_s) =>
             {
                 let q = pose.mocap_from_marker;
                 if q.is_finite() && q.norm_squared() > 1e-6 {

@@ -420,6 +420,7 @@ impl Firmware {
         }
         if !self.supervisor.state.motors_enabled() {
             self.thrust_n = 0.0;
+            self.estimator.outlier_gate_m = 0.0;
             return;
         }
         let f_e = self.position.f_e;
@@ -475,6 +476,7 @@ impl Firmware {
             }
         }
 
+        self.estimator.outlier_gate_m = 0.0;
         match self.supervisor.state {
             FlightState::FailsafeDescent => self.failsafe_step(),
             _ if self.setpoints.is_manual() => self.manual_step(),
@@ -567,6 +569,9 @@ impl Firmware {
         if integrate && p.pos_mass_adapt > 0.0 {
             self.position.adapt_mass(p.pos_mass_adapt, &gains, DT_POS_S);
         }
+        // The outlier gate extrapolates with the filter's rate, which only tracking keeps fresh.
+        self.estimator.outlier_gate_m = p.pos_outlier_gate_m;
+        self.estimator.gate_velocity_m_s = self.position.measurement.rate;
         let measured = self.estimator.pose_input_m(
             self.position.measurement.rate,
             p.pos_gap_predict > 0.5,

@@ -5,6 +5,23 @@ use swarmdeck_sim::*;
 fn main() {
     // tune SCEN SEEDS "world sets;..." "variant1" "variant2" ...  (variant: k=v,k=v or "-")
     let args: Vec<String> = std::env::args().skip(1).collect();
+    if args[0] == "matrix" {
+        let seeds: u64 = args[1].parse().unwrap();
+        let mut cfg = swarmdeck_sim::robustness::MatrixConfig {
+            seeds: (1..=seeds).collect(),
+            controllers: vec![Controller::Full],
+            ..Default::default()
+        };
+        if let Some(sc) = args.get(2) {
+            cfg.scenarios = sc
+                .split(',')
+                .map(|n| ScenarioName::parse(n).unwrap())
+                .collect();
+        }
+        let m = swarmdeck_sim::robustness::run(&cfg).unwrap();
+        println!("{}", m.to_markdown());
+        return;
+    }
     let scen = ScenarioName::parse(&args[0]).unwrap();
     let seeds: u64 = args[1].parse().unwrap();
     let mut world = WorldConfig::default();
@@ -24,7 +41,8 @@ fn main() {
             }
         }
         let mut out = Vec::new();
-        let (mut sum, mut worst, mut tilt, mut fd) = (0.0, 0.0f64, 0.0f64, 0usize);
+        let (mut sum, mut worst, mut tilt, mut fd, mut crash, mut need) =
+            (0.0, 0.0f64, 0.0f64, 0usize, 0usize, 0.0f64);
         let mut extra = String::new();
         for seed in 1..=seeds {
             let r = scenario::run(
@@ -42,7 +60,9 @@ fn main() {
             sum += r.rmse_m;
             worst = worst.max(r.rmse_m);
             tilt = tilt.max(r.max_tilt_deg);
-            fd += r.false_detections.unwrap_or(0);
+            fd += r.false_detections + r.false_landings;
+            crash += usize::from(r.crashed);
+            need = need.max(r.required_tilt_deg.unwrap_or(0.0));
             if let (Some(p), Some(d)) = (r.pushes, r.detected) {
                 extra += &format!(" {d}/{p}");
             }
