@@ -85,6 +85,30 @@ impl CollisionDetector {
     }
 }
 
+impl CollisionDetector {
+    /// Beyond the paper: [`CollisionDetector::detect`] after discounting, along the unit thrust
+    /// axis `axis`, up to `margin_n` [N] of the band-passed force: the part a thrust change can
+    /// fake when the motors lag more or less than the observers' model. Across it, and beyond the
+    /// margin along it, the force counts in full.
+    pub fn detect_with_margin(&self, threshold_n: f32, axis: Vec3, margin_n: f32) -> Option<Vec3> {
+        if !(margin_n > 0.0) || !axis.is_finite() {
+            return self.detect(threshold_n);
+        }
+        let along = self.high.dot(axis);
+        let kept = if along > 0.0 {
+            (along - margin_n).max(0.0)
+        } else {
+            (along + margin_n).min(0.0)
+        };
+        let f = self.high - axis * (along - kept);
+        if f.norm() > threshold_n {
+            f.try_normalize()
+        } else {
+            None
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -112,6 +136,22 @@ mod tests {
             dir = dir.or(d.detect(0.015));
         }
         (peak, dir)
+    }
+
+    #[test]
+    fn the_lag_margin_discounts_only_the_thrust_axis() {
+        let d = CollisionDetector {
+            high: Vec3::new(0.0, 0.0, 0.03),
+            ..CollisionDetector::default()
+        };
+        assert!(d.detect(0.015).is_some());
+        assert!(d.detect_with_margin(0.015, Vec3::Z, 0.02).is_none());
+        assert!(d.detect_with_margin(0.015, Vec3::Z, 0.01).is_some());
+        let side = CollisionDetector {
+            high: Vec3::new(0.02, 0.0, 0.0),
+            ..CollisionDetector::default()
+        };
+        assert!(side.detect_with_margin(0.015, Vec3::Z, 0.05).is_some());
     }
 
     #[test]

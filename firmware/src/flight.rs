@@ -126,6 +126,10 @@ pub struct Firmware {
     motor_model_n: [f32; 4],
     /// Collective thrust of the modelled motors [N].
     modelled_thrust_n: f32,
+    /// Mean modelled thrust of the last position period [N] (for its rate).
+    thrust_prev_n: f32,
+    /// Modelled thrust rate, low-passed like the collision filter's input [N/s].
+    thrust_rate_n_s: f32,
     attitude_desired: Quat,
     thrust_n: f32,
     torque_nm: Vec3,
@@ -157,6 +161,8 @@ impl Firmware {
             allocation: Allocation::default(),
             motor_model_n: [0.0; 4],
             modelled_thrust_n: 0.0,
+            thrust_prev_n: 0.0,
+            thrust_rate_n_s: 0.0,
             attitude_desired: Quat::IDENTITY,
             thrust_n: 0.0,
             torque_nm: Vec3::ZERO,
@@ -243,6 +249,8 @@ impl Firmware {
         );
         self.torque_lead.reset(Vec3::ZERO);
         self.collision.reset();
+        self.thrust_prev_n = 0.0;
+        self.thrust_rate_n_s = 0.0;
         self.supervisor
             .reset_collision(self.params.collision_rearm_s);
         self.setpoints.set_yaw(self.estimator.yaw_rad());
@@ -417,6 +425,16 @@ impl Firmware {
                 &gains,
                 DT_POS_S,
             );
+            // The thrust rate, through the collision filter's low-pass, bounds what a motor-lag
+            // error can fake along the thrust axis (`sm.collLagTau`).
+            let t = means.thrust_world_n.norm();
+            let rate = (t - self.thrust_prev_n) / DT_POS_S;
+            self.thrust_prev_n = t;
+            let x = (p.collision_lpf_gain * DT_POS_S).max(0.0);
+            self.thrust_rate_n_s += (rate - self.thrust_rate_n_s) * (x / (1.0 + 0.5 * x));
+            if !self.thrust_rate_n_s.is_finite() {
+                self.thrust_rate_n_s = 0.0;
+            }
         }
         if !self.supervisor.state.motors_enabled() {
             self.thrust_n = 0.0;
@@ -548,7 +566,11 @@ impl Firmware {
             self.emit(EventKind::CollisionReactionDone);
         }
         let detected = if self.supervisor.detection_armed() {
-            self.collision.detect(p.collision_force_n)
+            self.collision.detect_with_margin(
+                p.collision_force_n,
+                self.estimator.ahrs.world_from_body.z_axis(),
+                p.collision_lag_s * self.thrust_rate_n_s.abs(),
+            )
         } else {
             None
         };

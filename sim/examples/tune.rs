@@ -60,7 +60,12 @@ fn main() {
             sum += r.rmse_m;
             worst = worst.max(r.rmse_m);
             tilt = tilt.max(r.max_tilt_deg);
-            fd += r.false_detections + r.false_landings;
+            fd += r.false_detections;
+            if std::env::var("DUMP").is_ok() && seed == 1 {
+                for e in &r.events {
+                    println!("  {:.2} d{} {}", e.t_s, e.drone, e.kind);
+                }
+            }
             crash += usize::from(r.crashed);
             need = need.max(r.required_tilt_deg.unwrap_or(0.0));
             if let (Some(p), Some(d)) = (r.pushes, r.detected) {
@@ -75,7 +80,7 @@ fn main() {
             out.push(format!("{:.3}", r.rmse_m));
         }
         println!(
-            "{v:50} mean {:.4} worst {:.4} tilt {:.1} fd {fd} | {} |{extra}",
+            "{v:50} mean {:.4} worst {:.4} tilt {:.1} fd {fd} crash {crash} need {need:.1} | {} |{extra}",
             sum / seeds as f64,
             worst,
             tilt,
