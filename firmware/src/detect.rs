@@ -86,27 +86,37 @@ impl CollisionDetector {
 }
 
 impl CollisionDetector {
-    /// Beyond the paper: [`CollisionDetector::detect`] after discounting, along the unit thrust
-    /// axis `axis`, up to `margin_n` [N] of the band-passed force: the part a thrust change can
-    /// fake when the motors lag more or less than the observers' model. Across it, and beyond the
-    /// margin along it, the force counts in full.
-    pub fn detect_with_margin(&self, threshold_n: f32, axis: Vec3, margin_n: f32) -> Option<Vec3> {
-        if !(margin_n > 0.0) || !axis.is_finite() {
-            return self.detect(threshold_n);
+    /// Beyond the paper: [`CollisionDetector::detect`] after discounting, along each unit axis
+    /// of `margins`, up to its margin [N] of the band-passed force (see [`discount`]): along the
+    /// thrust axis the part a thrust change can fake when the motors lag more or less than the
+    /// observers' model; along world z, the downwash of a drone passing above. Across them, and
+    /// beyond the margins along them, the force counts in full.
+    pub fn detect_with_margins(&self, threshold_n: f32, margins: &[(Vec3, f32)]) -> Option<Vec3> {
+        let mut f = self.high;
+        for &(axis, margin_n) in margins {
+            f = discount(f, axis, margin_n);
         }
-        let along = self.high.dot(axis);
-        let kept = if along > 0.0 {
-            (along - margin_n).max(0.0)
-        } else {
-            (along + margin_n).min(0.0)
-        };
-        let f = self.high - axis * (along - kept);
         if f.norm() > threshold_n {
             f.try_normalize()
         } else {
             None
         }
     }
+}
+
+/// `force_n` [N] with up to `margin_n` [N] of its component along the unit `axis` removed
+/// (unchanged for a non-positive margin or a non-finite axis).
+pub fn discount(force_n: Vec3, axis: Vec3, margin_n: f32) -> Vec3 {
+    if !(margin_n > 0.0) || !axis.is_finite() {
+        return force_n;
+    }
+    let along = force_n.dot(axis);
+    let kept = if along > 0.0 {
+        (along - margin_n).max(0.0)
+    } else {
+        (along + margin_n).min(0.0)
+    };
+    force_n - axis * (along - kept)
 }
 
 #[cfg(test)]
@@ -145,13 +155,16 @@ mod tests {
             ..CollisionDetector::default()
         };
         assert!(d.detect(0.015).is_some());
-        assert!(d.detect_with_margin(0.015, Vec3::Z, 0.02).is_none());
-        assert!(d.detect_with_margin(0.015, Vec3::Z, 0.01).is_some());
+        assert!(d.detect_with_margins(0.015, &[(Vec3::Z, 0.02)]).is_none());
+        assert!(d.detect_with_margins(0.015, &[(Vec3::Z, 0.01)]).is_some());
         let side = CollisionDetector {
             high: Vec3::new(0.02, 0.0, 0.0),
             ..CollisionDetector::default()
         };
-        assert!(side.detect_with_margin(0.015, Vec3::Z, 0.05).is_some());
+        assert!(
+            side.detect_with_margins(0.015, &[(Vec3::Z, 0.05)])
+                .is_some()
+        );
     }
 
     #[test]

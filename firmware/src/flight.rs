@@ -126,8 +126,8 @@ pub struct Firmware {
     motor_model_n: [f32; 4],
     /// Collective thrust of the modelled motors [N].
     modelled_thrust_n: f32,
-    /// Mean modelled thrust of the last position period [N] (for its rate).
-    thrust_prev_n: f32,
+    /// Modelled motor thrusts at the last position step [N] (for their rates).
+    thrust_prev_n: [f32; 4],
     /// Modelled thrust rate, low-passed like the collision filter's input [N/s].
     thrust_rate_n_s: f32,
     attitude_desired: Quat,
@@ -161,7 +161,7 @@ impl Firmware {
             allocation: Allocation::default(),
             motor_model_n: [0.0; 4],
             modelled_thrust_n: 0.0,
-            thrust_prev_n: 0.0,
+            thrust_prev_n: [0.0; 4],
             thrust_rate_n_s: 0.0,
             attitude_desired: Quat::IDENTITY,
             thrust_n: 0.0,
@@ -249,7 +249,7 @@ impl Firmware {
         );
         self.torque_lead.reset(Vec3::ZERO);
         self.collision.reset();
-        self.thrust_prev_n = 0.0;
+        self.thrust_prev_n = [0.0; 4];
         self.thrust_rate_n_s = 0.0;
         self.supervisor
             .reset_collision(self.params.collision_rearm_s);
@@ -425,11 +425,14 @@ impl Firmware {
                 &gains,
                 DT_POS_S,
             );
-            // The thrust rate, through the collision filter's low-pass, bounds what a motor-lag
-            // error can fake along the thrust axis (`sm.collLagTau`).
-            let t = means.thrust_world_n.norm();
-            let rate = (t - self.thrust_prev_n) / DT_POS_S;
-            self.thrust_prev_n = t;
+            // The motors' thrust rates, through the collision filter's low-pass, bound what a
+            // motor-lag error can fake along the thrust axis (`sm.collLagTau`): the collective's
+            // own rate, and, as the motors speed up faster than they slow down, the differential.
+            let mut rate = 0.0;
+            for (prev, now) in self.thrust_prev_n.iter_mut().zip(self.motor_model_n) {
+                rate += libm::fabsf(now - *prev) / DT_POS_S;
+                *prev = now;
+            }
             let x = (p.collision_lpf_gain * DT_POS_S).max(0.0);
             self.thrust_rate_n_s += (rate - self.thrust_rate_n_s) * (x / (1.0 + 0.5 * x));
             if !self.thrust_rate_n_s.is_finite() {
@@ -566,10 +569,15 @@ impl Firmware {
             self.emit(EventKind::CollisionReactionDone);
         }
         let detected = if self.supervisor.detection_armed() {
-            self.collision.detect_with_margin(
+            self.collision.detect_with_margins(
                 p.collision_force_n,
-                self.estimator.ahrs.world_from_body.z_axis(),
-                p.collision_lag_s * self.thrust_rate_n_s.abs(),
+                &[
+                    (
+                        self.estimator.ahrs.world_from_body.z_axis(),
+                        p.collision_lag_s * self.thrust_rate_n_s,
+                    ),
+                    (Vec3::Z, p.collision_vertical_margin_n),
+                ],
             )
         } else {
             None

@@ -146,6 +146,7 @@ param_table! {
     att_lead_filter_s: "att.leadFilter" ["s"] (0.001, 0.1) = 0.01, "Filter time constant τ_f of that lead (bounds its high-frequency gain to τ_l/τ_f).";
     pos_outlier_gate_m: "pos.outlierGate" ["m"] (0.0, 1.0) = 0.0, "Drop a pose further than this from the last one extrapolated with the filter rate, at most 4 in a row (0 = paper: accept every pose).";
     collision_lag_s: "sm.collLagTau" ["s"] (0.0, 0.2) = 0.0, "Motor-lag uncertainty: collision detection discounts up to this times the low-passed modelled thrust rate along the thrust axis (0 = paper).";
+    collision_vertical_margin_n: "sm.collVertMargin" ["N"] (0.0, 1.0) = 0.0, "Collision detection discounts up to this much of the vertical band-passed force (downwash of a drone above; 0 = paper).";
 }
 
 impl Params {
@@ -210,6 +211,7 @@ impl Params {
             att_lead_filter_s: 0.01,
             pos_outlier_gate_m: 0.02,
             collision_lag_s: 0.035,
+            collision_vertical_margin_n: 0.02,
             ..Self::default()
         }
     }

@@ -61,12 +61,17 @@ fn main() {
             worst = worst.max(r.rmse_m);
             tilt = tilt.max(r.max_tilt_deg);
             fd += r.false_detections;
-            if std::env::var("DUMP").is_ok() && seed == 1 {
+            if std::env::var("DUMP").is_ok()
+                && seed == std::env::var("DUMP").unwrap().parse::<u64>().unwrap()
+            {
                 for e in &r.events {
                     println!("  {:.2} d{} {}", e.t_s, e.drone, e.kind);
                 }
             }
             crash += usize::from(r.crashed);
+            if let Some(c) = &r.crash_reason {
+                println!("  seed {seed} crash {c} at {:?}", r.crash_t_s);
+            }
             need = need.max(r.required_tilt_deg.unwrap_or(0.0));
             if let (Some(p), Some(d)) = (r.pushes, r.detected) {
                 extra += &format!(" {d}/{p}");
