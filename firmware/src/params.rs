@@ -207,6 +207,7 @@ impl Params {
             land_fdo_z: 15.0,
             motor_tau_s: 0.03,
             pos_mass_adapt: 1.0,
+            att_do_limit_nm: 0.001,
             att_lead_s: 0.05,
             att_lead_filter_s: 0.01,
             pos_outlier_gate_m: 0.02,
