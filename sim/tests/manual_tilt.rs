@@ -200,35 +200,76 @@ fn print_margins() {
     }
 }
 
-/// Seeds whose mocap dropouts gave 23–35° tilt spikes with the held pose (the stick profile
-/// alone needs ~14°): the pose extrapolated through the gap keeps the peak near the profile's.
+/// The manual stick profile on one drone (seed 1, no random dropouts), with the mocap forced
+/// dark for `occlude_s` [s] from 2.5 s into the sticks (full forward stick: the fastest streamed
+/// motion); returns the peak tilt [deg] from the start of that dropout to 0.5 s after its end.
+fn forced_dropout_peak_deg(gap_predict: bool, occlude_s: f64) -> f32 {
+    let mut wc = WorldConfig {
+        seed: 1,
+        ..WorldConfig::default()
+    };
+    wc.mocap.dropout_rate_hz = 0.0;
+    let mut params = Controller::Full.params();
+    params.pos_gap_predict = if gap_predict { 1.0 } else { 0.0 };
+    let mut w = World::new(wc, &[DroneSpawn::on_ground(0.0, 0.0).with_params(params)])
+        .expect("valid world");
+    w.run_for(0.5);
+    w.command(0, Command::Takeoff { height_m: 0.6 })
+        .expect("take-off accepted");
+    for _ in 0..1000 {
+        w.run_for(0.01);
+        if w.firmware(0).map(|f| f.state()) == Some(FlightState::Flying) {
+            break;
+        }
+    }
+    w.run_for(2.0);
+    let mut stick = StickIntegrator::new(Vec3::new(0.0, 0.0, 1.0), 0.0);
+    stick.bounds_m.0.z = 0.3;
+    let t0 = w.time_s();
+    let (start, end) = (2.5, 2.5 + occlude_s);
+    let steps_per_stream = (w.dt_s().recip() / 50.0).round() as u64;
+    let (mut step, mut peak) = (0u64, 0.0f32);
+    while w.time_s() - t0 < end + 0.5 {
+        let t = w.time_s() - t0;
+        if step.is_multiple_of(steps_per_stream) {
+            let sp = stick.update(stick_profile(t), 0.02);
+            let _ = w.command(0, Command::Setpoint(sp));
+        }
+        w.set_mocap_occluded(0, occlude_s > 0.0 && (start..end).contains(&t))
+            .expect("drone 0");
+        w.step();
+        step += 1;
+        if t >= start {
+            peak = peak.max(tilt_deg(&w));
+        }
+    }
+    assert_eq!(
+        w.firmware(0).map(|f| f.state()),
+        Some(FlightState::Flying),
+        "an 80 ms dropout is shorter than the pose timeout"
+    );
+    peak
+}
+
+/// An 80 ms mocap dropout during the fastest streamed motion: with the held pose (the paper)
+/// the measurement filter's input stalls and then jumps, and the lag compensation turns the
+/// jump into a tilt spike; with the pose extrapolated through the gap (`pos.gapPredict`) the
+/// peak stays near the same flight's without a dropout.
 #[test]
 fn mocap_dropouts_in_manual_flight_give_no_tilt_spike() {
-    for seed in [14, 16, 18] {
-        let r = fly(ScenarioName::Manual, seed, 1, Controller::Full);
-        assert!(
-            r.max_tilt_deg < 20.0,
-            "seed {seed}: max tilt {:.1}°",
-            r.max_tilt_deg
-        );
-    }
-    // The paper's law keeps the held pose: the spike is still there, so the test can fail.
-    let mut params = Controller::Full.params();
-    params.pos_gap_predict = 0.0;
-    let held = swarmdeck_sim::scenario::run(
-        ScenarioName::Manual,
-        &ScenarioConfig {
-            seed: 18,
-            drones: 1,
-            controller: Controller::Full,
-            params: Some(params),
-            ..ScenarioConfig::default()
-        },
-    )
-    .expect("valid scenario config");
+    let reference = forced_dropout_peak_deg(true, 0.0);
+    let predicted = forced_dropout_peak_deg(true, 0.08);
+    let held = forced_dropout_peak_deg(false, 0.08);
+    println!(
+        "peak tilt: no dropout {reference:.1}°, extrapolated {predicted:.1}°, held {held:.1}°"
+    );
     assert!(
-        held.max_tilt_deg > 25.0,
-        "held pose: {:.1}°",
-        held.max_tilt_deg
+        predicted < reference + 3.0,
+        "extrapolated pose: {predicted:.1}° against {reference:.1}° without the dropout"
+    );
+    // The paper's held pose still spikes, so the test can fail.
+    assert!(
+        held > predicted + 5.0,
+        "held pose: {held:.1}°, extrapolated {predicted:.1}°, reference {reference:.1}°"
     );
 }
