@@ -191,6 +191,12 @@ impl Params {
     ///   world-frame force that swings sideways (and reads as a collision) when the drone tilts;
     /// - a faster force observer in z while landing (15 instead of 3 rad/s), so the landing is
     ///   detected within a few ticks of the first contact instead of ~0.3 s after it.
+    /// - a lead `(1 + 50 ms·s)/(1 + 10 ms·s)` on the roll/pitch torque command, so the attitude
+    ///   loop keeps its phase margin when the motors lag 15–65 ms instead of the modelled 30 ms;
+    /// - a mocap outlier gate (2 cm from the extrapolated last pose);
+    /// - the torque-disturbance estimate bounded at 1 mN·m (twice the largest physical one);
+    /// - collision detection that discounts what a motor-lag error (±35 ms) can fake along the
+    ///   thrust axis, and 0.02 N of vertical force (downwash of a drone above).
     pub fn full() -> Self {
         Self {
             att_prefilter_mode: 1.0,

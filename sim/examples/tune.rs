@@ -1,9 +1,23 @@
-//! Scratch tuning driver.
+//! Parameter sweeps of the `full` controller without the server build: flies one scenario over
+//! seeds 1..=N (4 drones) for each variant of the firmware parameters and prints, per variant,
+//! the mean and worst RMSE against `p_d` [m], the peak tilt [deg], false detections, crashes,
+//! the profile's required tilt [deg], each seed's RMSE, and overshoot, landing delay or pushes
+//! detected where the scenario has them. How issue 9's robustness changes were measured.
+//!
+//! ```text
+//! cargo run --release -p swarmdeck-sim --example tune -- SCENARIO SEEDS WORLD VARIANT...
+//!   WORLD:   `-` (default world) or world-file overrides `key=value;key=value`
+//!   VARIANT: `-` (Params::full) or parameter overrides `name=value,name=value`
+//! cargo run --release -p swarmdeck-sim --example tune -- matrix SEEDS [SCENARIO,...]
+//!   the robustness matrix for `full` only, as markdown
+//! ```
+//!
+//! `DUMP=SEED` also prints that seed's events.
 use swarmdeck_sim::scenario::{self, Controller, ScenarioConfig, ScenarioName};
 use swarmdeck_sim::world_file::WorldFile;
 use swarmdeck_sim::*;
+
 fn main() {
-    // tune SCEN SEEDS "world sets;..." "variant1" "variant2" ...  (variant: k=v,k=v or "-")
     let args: Vec<String> = std::env::args().skip(1).collect();
     if args[0] == "matrix" {
         let seeds: u64 = args[1].parse().unwrap();
