@@ -107,7 +107,7 @@ impl CollisionDetector {
 /// `force_n` [N] with up to `margin_n` [N] of its component along the unit `axis` removed
 /// (unchanged for a non-positive margin or a non-finite axis).
 pub fn discount(force_n: Vec3, axis: Vec3, margin_n: f32) -> Vec3 {
-    if !(margin_n > 0.0) || !axis.is_finite() {
+    if margin_n.is_nan() || margin_n <= 0.0 || !axis.is_finite() {
         return force_n;
     }
     let along = force_n.dot(axis);
