@@ -196,7 +196,8 @@ impl Params {
     /// - a mocap outlier gate (2 cm from the extrapolated last pose);
     /// - the torque-disturbance estimate bounded at 1 mN·m (twice the largest physical one);
     /// - collision detection that discounts what a motor-lag error (±35 ms) can fake along the
-    ///   thrust axis, and 0.02 N of vertical force (downwash of a drone above).
+    ///   thrust axis, and 0.02 N of vertical force (downwash of a drone above), with the
+    ///   threshold at 0.017 N instead of 0.015 N (the residual model error of the plant spread).
     pub fn full() -> Self {
         Self {
             att_prefilter_mode: 1.0,
@@ -219,6 +220,7 @@ impl Params {
             pos_outlier_gate_m: 0.02,
             collision_lag_s: 0.035,
             collision_vertical_margin_n: 0.02,
+            collision_force_n: 0.017,
             ..Self::default()
         }
     }
