@@ -8,7 +8,7 @@
 
 use crate::ahrs::AhrsGains;
 use crate::allocation::{Allocation, Allocator};
-use crate::attitude::{AttitudeController, AttitudeGains};
+use crate::attitude::{AttitudeController, AttitudeGains, TorqueLead};
 use crate::detect::{CollisionDetector, CollisionGains, landing_detected};
 use crate::estimator::Estimator;
 use crate::filters::ThirdOrderFilter;
@@ -117,6 +117,8 @@ pub struct Firmware {
     supervisor: Supervisor,
     // Control.
     attitude: AttitudeController,
+    /// Motor-lag lead on the roll/pitch torque command (`att.leadTau`).
+    torque_lead: TorqueLead,
     position: PositionController,
     collision: CollisionDetector,
     allocation: Allocation,
@@ -124,6 +126,10 @@ pub struct Firmware {
     motor_model_n: [f32; 4],
     /// Collective thrust of the modelled motors [N].
     modelled_thrust_n: f32,
+    /// Modelled motor thrusts at the last position step [N] (for their rates).
+    thrust_prev_n: [f32; 4],
+    /// Modelled thrust rate, low-passed like the collision filter's input [N/s].
+    thrust_rate_n_s: f32,
     attitude_desired: Quat,
     thrust_n: f32,
     torque_nm: Vec3,
@@ -150,10 +156,13 @@ impl Firmware {
             setpoints: Setpoints::default(),
             supervisor: Supervisor::default(),
             attitude: AttitudeController::default(),
+            torque_lead: TorqueLead::default(),
             collision: CollisionDetector::default(),
             allocation: Allocation::default(),
             motor_model_n: [0.0; 4],
             modelled_thrust_n: 0.0,
+            thrust_prev_n: [0.0; 4],
+            thrust_rate_n_s: 0.0,
             attitude_desired: Quat::IDENTITY,
             thrust_n: 0.0,
             torque_nm: Vec3::ZERO,
@@ -238,7 +247,10 @@ impl Firmware {
             self.estimator.gyro_filtered,
             &self.derived.attitude,
         );
+        self.torque_lead.reset(Vec3::ZERO);
         self.collision.reset();
+        self.thrust_prev_n = [0.0; 4];
+        self.thrust_rate_n_s = 0.0;
         self.supervisor
             .reset_collision(self.params.collision_rearm_s);
         self.setpoints.set_yaw(self.estimator.yaw_rad());
@@ -413,9 +425,23 @@ impl Firmware {
                 &gains,
                 DT_POS_S,
             );
+            // The motors' thrust rates, through the collision filter's low-pass, bound what a
+            // motor-lag error can fake along the thrust axis (`sm.collLagTau`): the collective's
+            // own rate, and, as the motors speed up faster than they slow down, the differential.
+            let mut rate = 0.0;
+            for (prev, now) in self.thrust_prev_n.iter_mut().zip(self.motor_model_n) {
+                rate += libm::fabsf(now - *prev) / DT_POS_S;
+                *prev = now;
+            }
+            let x = (p.collision_lpf_gain * DT_POS_S).max(0.0);
+            self.thrust_rate_n_s += (rate - self.thrust_rate_n_s) * (x / (1.0 + 0.5 * x));
+            if !self.thrust_rate_n_s.is_finite() {
+                self.thrust_rate_n_s = 0.0;
+            }
         }
         if !self.supervisor.state.motors_enabled() {
             self.thrust_n = 0.0;
+            self.estimator.outlier_gate_m = 0.0;
             return;
         }
         let f_e = self.position.f_e;
@@ -471,6 +497,7 @@ impl Firmware {
             }
         }
 
+        self.estimator.outlier_gate_m = 0.0;
         match self.supervisor.state {
             FlightState::FailsafeDescent => self.failsafe_step(),
             _ if self.setpoints.is_manual() => self.manual_step(),
@@ -542,7 +569,16 @@ impl Firmware {
             self.emit(EventKind::CollisionReactionDone);
         }
         let detected = if self.supervisor.detection_armed() {
-            self.collision.detect(p.collision_force_n)
+            self.collision.detect_with_margins(
+                p.collision_force_n,
+                &[
+                    (
+                        self.estimator.ahrs.world_from_body.z_axis(),
+                        p.collision_lag_s * self.thrust_rate_n_s,
+                    ),
+                    (Vec3::Z, p.collision_vertical_margin_n),
+                ],
+            )
         } else {
             None
         };
@@ -563,6 +599,9 @@ impl Firmware {
         if integrate && p.pos_mass_adapt > 0.0 {
             self.position.adapt_mass(p.pos_mass_adapt, &gains, DT_POS_S);
         }
+        // The outlier gate extrapolates with the filter's rate, which only tracking keeps fresh.
+        self.estimator.outlier_gate_m = p.pos_outlier_gate_m;
+        self.estimator.gate_velocity_m_s = self.position.measurement.rate;
         let measured = self.estimator.pose_input_m(
             self.position.measurement.rate,
             p.pos_gap_predict > 0.5,
@@ -604,6 +643,12 @@ impl Firmware {
         let tau = self
             .attitude
             .update(self.attitude_desired, world_from_body, gyro, g, DT_ATT_S);
+        let tau = self.torque_lead.update(
+            tau,
+            self.params.att_lead_s,
+            self.params.att_lead_filter_s,
+            DT_ATT_S,
+        );
         self.allocation = self.derived.allocator.allocate(self.thrust_n, tau);
         // What the motors actually give lags what they are asked for; the observers compare
         // the measured motion with this modelled output (with `model.motorTau` = 0, the paper,

@@ -142,6 +142,11 @@ param_table! {
     battery_low_v: "pm.lowV" ["V"] (2.5, 4.2) = 3.2, "Low-battery threshold on the sag-compensated voltage (stock: 3.2 V).";
     battery_r_ohm: "pm.rInt" ["Ω"] (0.0, 1.0) = 0.12, "Battery internal resistance used to compensate sag with the measured current.";
     pos_gap_predict: "pos.gapPredict" ["-"] (0.0, 1.0) = 0.0, "Feed the measurement filter the last pose extrapolated over its age with the filter rate (through mocap dropouts) instead of the held pose (0 = paper).";
+    att_lead_s: "att.leadTau" ["s"] (0.0, 0.2) = 0.0, "Lead time constant of the roll/pitch torque command's motor-lag compensation (1 + τ_l s)/(1 + τ_f s) (0 = paper: none).";
+    att_lead_filter_s: "att.leadFilter" ["s"] (0.001, 0.1) = 0.01, "Filter time constant τ_f of that lead (bounds its high-frequency gain to τ_l/τ_f).";
+    pos_outlier_gate_m: "pos.outlierGate" ["m"] (0.0, 1.0) = 0.0, "Drop a pose further than this from the last one extrapolated with the filter rate, at most 4 in a row (0 = paper: accept every pose).";
+    collision_lag_s: "sm.collLagTau" ["s"] (0.0, 0.2) = 0.0, "Motor-lag uncertainty: collision detection discounts up to this times the low-passed modelled thrust rate along the thrust axis (0 = paper).";
+    collision_vertical_margin_n: "sm.collVertMargin" ["N"] (0.0, 1.0) = 0.0, "Collision detection discounts up to this much of the vertical band-passed force (downwash of a drone above; 0 = paper).";
 }
 
 impl Params {
@@ -186,6 +191,13 @@ impl Params {
     ///   world-frame force that swings sideways (and reads as a collision) when the drone tilts;
     /// - a faster force observer in z while landing (15 instead of 3 rad/s), so the landing is
     ///   detected within a few ticks of the first contact instead of ~0.3 s after it.
+    /// - a lead `(1 + 50 ms·s)/(1 + 10 ms·s)` on the roll/pitch torque command, so the attitude
+    ///   loop keeps its phase margin when the motors lag 15–65 ms instead of the modelled 30 ms;
+    /// - a mocap outlier gate (2 cm from the extrapolated last pose);
+    /// - the torque-disturbance estimate bounded at 1 mN·m (twice the largest physical one);
+    /// - collision detection that discounts what a motor-lag error (±35 ms) can fake along the
+    ///   thrust axis, and 0.02 N of vertical force (downwash of a drone above), with the
+    ///   threshold at 0.017 N instead of 0.015 N (the residual model error of the plant spread).
     pub fn full() -> Self {
         Self {
             att_prefilter_mode: 1.0,
@@ -202,6 +214,13 @@ impl Params {
             land_fdo_z: 15.0,
             motor_tau_s: 0.03,
             pos_mass_adapt: 1.0,
+            att_do_limit_nm: 0.001,
+            att_lead_s: 0.05,
+            att_lead_filter_s: 0.01,
+            pos_outlier_gate_m: 0.02,
+            collision_lag_s: 0.035,
+            collision_vertical_margin_n: 0.02,
+            collision_force_n: 0.017,
             ..Self::default()
         }
     }
