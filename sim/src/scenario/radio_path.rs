@@ -4,7 +4,9 @@
 //! Each packet is tried up to `1 + RETRIES` times, [`RETRY_DELAY_S`] apart; each try is lost
 //! with probability `loss` (one draw per try from the path's own seeded RNG, in send order, so
 //! the same seed gives the same deliveries). The first try that gets through arrives
-//! `latency_s` after it was sent; a packet lost on every try is dropped.
+//! `latency_s` after it was sent; a packet lost on every try is dropped. Packets to one drone
+//! arrive in the order they were sent (the radio does not send the next one before the current
+//! one is acknowledged or given up), so a retried packet is never overtaken.
 
 use rand_core::{RngCore, SeedableRng};
 use std::collections::VecDeque;
@@ -68,7 +70,15 @@ impl RadioPath {
         for attempt in 0..=RETRIES {
             if !self.lost() {
                 self.retries += u64::from(attempt);
-                let arrive_s = now_s + f64::from(attempt) * RETRY_DELAY_S + self.latency_s;
+                let own = now_s + f64::from(attempt) * RETRY_DELAY_S + self.latency_s;
+                // Not before the packet sent ahead of it to the same drone.
+                let behind = self
+                    .queue
+                    .iter()
+                    .filter(|p| p.drone == drone)
+                    .map(|p| p.arrive_s)
+                    .fold(f64::NEG_INFINITY, f64::max);
+                let arrive_s = own.max(behind);
                 // Keep the queue ordered by arrival (FIFO among equal times).
                 let at = self.queue.partition_point(|p| p.arrive_s <= arrive_s);
                 self.queue.insert(
@@ -145,6 +155,25 @@ mod tests {
             late.pop_due(t);
         }
         assert!(latest >= RETRY_DELAY_S);
+    }
+
+    #[test]
+    fn a_retried_packet_is_not_overtaken_by_the_next_one_to_the_same_drone() {
+        // Loss 0.5: some first tries are lost; whatever the draws, each drone's packets come
+        // out in send order, and other drones' packets are not held back by them.
+        let mut path = RadioPath::new(0.002, 0.5, 7);
+        for k in 0..200u8 {
+            path.send(f64::from(k) * 1e-4, usize::from(k % 2), vec![k]);
+        }
+        assert!(path.retries > 0, "the test needs retries");
+        let mut last = [None::<u8>; 2];
+        while let Some((drone, bytes)) = path.pop_due(1.0) {
+            if let Some(prev) = last[drone] {
+                assert!(bytes[0] > prev, "drone {drone}: {} after {prev}", bytes[0]);
+            }
+            last[drone] = Some(bytes[0]);
+        }
+        assert!(last[0].is_some() && last[1].is_some());
     }
 
     #[test]
