@@ -6,7 +6,7 @@
 //! [`Firmware::command`]. Every input is checked: garbage (NaN, huge values) is rejected or
 //! contained and never panics.
 //!
-//! Loops (see `ARCHITECTURE.md` and `shared/docs/control-law.md`):
+//! Loops (see `ARCHITECTURE.md`, "The flight code", for the law and the decisions taken):
 //! - 500 Hz: gyro low-pass, Mahony AHRS corrected by the mocap orientation, quaternion PD
 //!   attitude control with a second-order pre-filter and a torque disturbance observer,
 //!   control allocation with desaturation, thrust → PWM with battery compensation.

@@ -8,7 +8,8 @@
 //! `encode() -> RawPacket`; decoding never panics, rejects what it cannot parse with a
 //! [`DecodeError`] and is the exact inverse of encoding.
 //!
-//! Byte layouts follow `shared/docs/crazyflie-reference.md` §1, cross-checked against the
+//! Byte layouts follow Bitcraze's published CRTP documentation (ports, channels, packet
+//! layouts), cross-checked against the
 //! bytes the stock Python client (cflib 0.1.34) sends (`tests/cflib_interop.rs`). Fields hold
 //! wire values (units in their names); conventions that differ from the client's API
 //! (negated pitch, fixed-point millimetres) are documented on the types.

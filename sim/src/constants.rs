@@ -1,4 +1,5 @@
-//! Physical constants of the simulated Crazyflie 2.x, each with its unit and source.
+//! Constants of the simulated Crazyflie 2.x (physics, the sensors' and the radio's defaults),
+//! each with its unit and source.
 //!
 //! Sources: Förster 2015 (J. Förster, "System Identification of the Crazyflie 2.0 Nano
 //! Quadrocopter", BSc thesis, ETH Zürich), gym-pybullet-drones (`assets/cf2x.urdf`,
@@ -47,9 +48,10 @@ pub const DRAG_COEFF_Z: f32 = 10.311e-7;
 /// firmware's `model.pwmRefV`). The motors see `PWM·V_bat / PWM_REF_V`.
 pub const PWM_REF_V: f32 = 3.7;
 
-/// Default first-order motor time constant [s].
+/// The controller's nominal first-order motor time constant [s] (the simulated drones draw
+/// their own, see `PlantConfig::default`).
 ///
-/// The reference doc cites a Bitcraze measurement of 0 → 25k rpm in ≈ 180 ms on a CF2.0; that is a
+/// Bitcraze published a measurement of 0 → 25k rpm in ≈ 180 ms on a CF2.0; that is a
 /// large-signal, current-limited run-up (τ ≈ 50–60 ms if read as a ~95 % rise). The small-signal
 /// response around hover, which is what the attitude loop sees, is faster; 30 ms is the value
 /// used by several Crazyflie system-identification papers and keeps the paper's attitude gains

@@ -84,7 +84,7 @@ mod tests {
     #[test]
     fn thrust_fit_matches_forster_at_known_pwms() {
         assert_eq!(thrust_from_pwm_n(0.0), 0.0);
-        // F(65535) ≈ 0.160 N (reference doc): 2.130295e-11·65535² + 1.032633e-6·65535 + 5.48456e-4.
+        // F(65535) ≈ 0.160 N (Förster 2015's fit): 2.130295e-11·65535² + 1.032633e-6·65535 + 5.48456e-4.
         let full = 2.130295e-11f64 * 65535.0 * 65535.0 + 1.032633e-6 * 65535.0 + 5.484560e-4;
         assert!((f64::from(thrust_from_pwm_n(65535.0)) - full).abs() < 1e-6);
         assert!((thrust_from_pwm_n(65535.0) - 0.1597).abs() < 1e-3);

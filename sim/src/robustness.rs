@@ -293,7 +293,9 @@ pub fn run(config: &MatrixConfig) -> Result<Matrix, MatrixError> {
             baseline_rmse = cell.rmse_mean_m;
         }
         let limit = RMSE_RATIO_LIMIT * baseline_rmse;
-        if cell.rmse_worst_m > limit {
+        // Written so that a NaN baseline or figure fails the cell.
+        let within = cell.rmse_worst_m <= limit;
+        if !within {
             cell.pass = false;
             push_reason(
                 &mut cell.why,
@@ -327,8 +329,16 @@ fn judge(
 ) -> Cell {
     let n = runs.len().max(1) as f64;
     let rmse_mean_m = runs.iter().map(|r| r.rmse_m).sum::<f64>() / n;
-    let rmse_worst_m = runs.iter().map(|r| r.rmse_m).fold(0.0, f64::max);
-    let max_tilt_deg = runs.iter().map(|r| r.max_tilt_deg).fold(0.0, f64::max);
+    // NaN-propagating maxima: a run with a NaN score makes the cell's figure NaN (and fail).
+    let nan_max = |a: f64, b: f64| {
+        if a.is_nan() || b.is_nan() {
+            f64::NAN
+        } else {
+            a.max(b)
+        }
+    };
+    let rmse_worst_m = runs.iter().map(|r| r.rmse_m).fold(0.0, nan_max);
+    let max_tilt_deg = runs.iter().map(|r| r.max_tilt_deg).fold(0.0, nan_max);
     let crashed_runs = runs.iter().filter(|r| r.crashed).count();
     let crash_reason = runs.iter().find_map(|r| r.crash_reason.clone());
     let false_detections = runs.iter().map(|r| r.false_detections).sum();
@@ -356,8 +366,11 @@ fn judge(
     {
         push_reason(&mut why, &format!("{d} of {p} pushes detected"));
     }
-    if !rmse_worst_m.is_finite() {
+    if !rmse_worst_m.is_finite() || !rmse_mean_m.is_finite() {
         push_reason(&mut why, "RMSE not finite");
+    }
+    if scenario == ScenarioName::Landing && runs.iter().any(|r| r.motors_stopped == Some(false)) {
+        push_reason(&mut why, "motors not stopped after the landing");
     }
     Cell {
         scenario,
@@ -505,6 +518,17 @@ mod tests {
         names.sort_unstable();
         names.dedup();
         assert_eq!(names.len(), PERTURBATIONS.len());
+    }
+
+    #[test]
+    fn a_nan_score_fails_its_cell() {
+        let nan = judge(
+            ScenarioName::Hover,
+            Controller::Full,
+            "x",
+            &[report(0.01, false, 0), report(f64::NAN, false, 0)],
+        );
+        assert!(!nan.pass && nan.why.contains("not finite"), "{}", nan.why);
     }
 
     #[test]

@@ -160,7 +160,7 @@ static KEYS: &[Key] = &[
         unit: "-",
         min: 0.0,
         max: 1.0,
-        doc: "true: every plant quantity at its published centre, no spread (mass 0.033 kg); the other plant keys then override single quantities",
+        doc: "true: every drone exactly the controller's nominal plant (mass 0.033 kg, Förster's inertia and thrust fit, 30 ms motors, no spread: the simulator then flatters the controller); the other plant keys then override single quantities",
         target: Target::Nominal,
     },
     Key {

@@ -154,52 +154,6 @@ fn print_peak_tilt_against_dropouts() {
     }
 }
 
-fn worst(reports: &[ScenarioReport], f: impl Fn(&ScenarioReport) -> Option<f64>) -> String {
-    let v: Vec<f64> = reports.iter().filter_map(f).collect();
-    if v.is_empty() {
-        "–".into()
-    } else {
-        let max = v.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-        let mean = v.iter().sum::<f64>() / v.len() as f64;
-        format!("{mean:.4} / {max:.4}")
-    }
-}
-
-/// The same table as `swarmdeck-tests`' `margins` test (seeds 1–10, 4 drones, tilt 0°).
-#[test]
-#[ignore = "prints figures; run explicitly"]
-fn print_margins() {
-    println!(
-        "| scenario | controller | rmse_m | rmse_raw_m | offset_xy_m | overshoot_m | max tilt [deg] | detection delay [s] | pushes missed | false detections |"
-    );
-    println!("|---|---|---|---|---|---|---|---|---|---|");
-    for name in ScenarioName::ALL {
-        for c in [Controller::Paper, Controller::Full] {
-            let reports: Vec<ScenarioReport> = (1..=10).map(|s| fly(name, s, 4, c)).collect();
-            let missed: usize = reports
-                .iter()
-                .map(|r| r.pushes.unwrap_or(0) - r.detected.unwrap_or(0))
-                .sum();
-            let pushes: usize = reports.iter().map(|r| r.pushes.unwrap_or(0)).sum();
-            let false_det: usize = reports.iter().map(|r| r.false_detections).sum();
-            println!(
-                "| {} | {} | {} | {} | {} | {} | {} | {} | {missed} of {pushes} | {false_det} |",
-                name.name(),
-                c.name(),
-                worst(&reports, |r| Some(r.rmse_m)),
-                worst(&reports, |r| Some(r.rmse_raw_m)),
-                worst(&reports, |r| Some(r.offset_xy_m)),
-                worst(&reports, |r| r.max_overshoot_m),
-                worst(&reports, |r| Some(r.max_tilt_deg)),
-                worst(&reports, |r| match (r.contact_t_s, r.detected_t_s) {
-                    (Some(c), Some(d)) => Some(d - c),
-                    _ => None,
-                }),
-            );
-        }
-    }
-}
-
 /// The manual stick profile on one drone (seed 1, no random dropouts), with the mocap forced
 /// dark for `occlude_s` [s] from 2.5 s into the sticks (full forward stick: the fastest streamed
 /// motion); returns the peak tilt [deg] from the start of that dropout to 0.5 s after its end.

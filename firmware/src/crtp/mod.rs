@@ -3,7 +3,7 @@
 //! [`CrtpDrone`] wraps a [`Firmware`]: packets from the radio go into
 //! [`CrtpDrone::receive`], the board calls [`CrtpDrone::tick`] at 500 Hz, and
 //! [`CrtpDrone::pop_downlink`] hands out what to send back (replies, log data, console text).
-//! Implemented from the byte layouts of `shared/docs/crazyflie-reference.md` §1 and the
+//! Implemented from Bitcraze's published CRTP byte layouts and the
 //! `swarmdeck-protocol` crate, never from the stock firmware's code.
 //!
 //! # Clock

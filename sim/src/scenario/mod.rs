@@ -1,4 +1,5 @@
-//! The paper's flights as scripted, scored scenarios.
+//! Scripted, scored flights: the paper's experiments (hover, step, manual, landing,
+//! collision) and harsher ones (collision-hard, swarm); see `docs/scenarios.md`.
 
 pub mod radio_path;
 mod report;

@@ -11,8 +11,8 @@
 use rand_core::{RngCore, SeedableRng};
 use std::collections::VecDeque;
 
-/// Retransmissions after the first try (the Crazyradio's ARC default is higher; 10 is what the
-/// server's scheduler uses).
+/// Retransmissions after the first try: about what the server gives a command (a few sends,
+/// each with the radio's own automatic retries).
 pub const RETRIES: u32 = 10;
 /// Wait between tries (the nRF24's auto-retransmit delay) [s].
 pub const RETRY_DELAY_S: f64 = 0.0005;

@@ -442,7 +442,8 @@ impl Run {
                 }
                 _ => {}
             }
-            if self.scoring && self.crash.is_none() {
+            // Crashes count over the whole run (take-off and the final landing too).
+            if self.crash.is_none() {
                 let what = if truth.drone_contact {
                     "drone"
                 } else if truth.box_contact.is_some() {
@@ -615,7 +616,6 @@ impl Run {
         }
         r.required_tilt_deg = self.required_tilt_deg;
         r.min_separation_m = self.min_separation_m;
-        let _ = name;
         r.scenario = name.name().into();
         r.seed = config.seed;
         r.controller = config.controller.name().into();

@@ -9,10 +9,11 @@
 //!   `[t − COLLISION_WINDOW_S, t]`, i.e. its interval `[start, end]` satisfies
 //!   `start ≤ t` and `end ≥ t − COLLISION_WINDOW_S`. 0.6 s covers the firmware's band-pass
 //!   delay and the longest (250 ms) push with margin.
-//! - A `landing_detected` event at `t` has a cause only while an actual landing is under way:
-//!   a land command to that drone at `c` with `c ≤ t ≤ c + LANDING_WINDOW_S`. The firmware's
-//!   landing detector is armed only while landing, so a landing event at any other time (a
-//!   "landing" in mid-air) is false whatever contact there was.
+//! - A `landing_detected` event at `t` has a cause only while an actual landing is under way
+//!   and the drone is on something: a land command to that drone at `c` with
+//!   `c ≤ t ≤ c + LANDING_WINDOW_S`, and a floor, box or drone contact active in
+//!   `[t − COLLISION_WINDOW_S, t]`. A landing event at any other time, or in mid-air during a
+//!   landing (the motors cut above the floor), is false.
 //!
 //! "Armed": the firmware's collision detector re-arms 1.5 s after take-off and after each
 //! reaction; an event is counted whenever it is raised inside the scored window, armed or not
@@ -150,10 +151,20 @@ pub fn match_events(input: &ScorerInput) -> Matching {
             ScoredKind::Collision { .. } => input.causes.iter().any(|c| {
                 c.drone == e.drone && c.start_s <= e.t_s && c.end_s >= e.t_s - COLLISION_WINDOW_S
             }),
-            ScoredKind::Landing => input
-                .land_commands
-                .iter()
-                .any(|&(t, d)| d == e.drone && t <= e.t_s && e.t_s <= t + LANDING_WINDOW_S),
+            // A landing needs a land command under way and the drone on something: a landing
+            // detected in mid-air (motors cut above the floor) is false.
+            ScoredKind::Landing => {
+                input
+                    .land_commands
+                    .iter()
+                    .any(|&(t, d)| d == e.drone && t <= e.t_s && e.t_s <= t + LANDING_WINDOW_S)
+                    && input.causes.iter().any(|c| {
+                        c.drone == e.drone
+                            && c.push_direction.is_none()
+                            && c.start_s <= e.t_s
+                            && c.end_s >= e.t_s - COLLISION_WINDOW_S
+                    })
+            }
         };
         if !caused {
             m.false_detections += 1;
@@ -283,17 +294,31 @@ mod tests {
                 // Outside the window: not counted.
                 collision(20.0, 0, Vec3::X),
             ],
-            causes: vec![Cause {
-                drone: 0,
-                start_s: 1.0,
-                end_s: 2.0,
-                push_direction: None,
-            }],
+            causes: vec![
+                Cause {
+                    drone: 0,
+                    start_s: 1.0,
+                    end_s: 2.0,
+                    push_direction: None,
+                },
+                // Touch-down.
+                Cause {
+                    drone: 0,
+                    start_s: 8.95,
+                    end_s: 10.0,
+                    push_direction: None,
+                },
+            ],
             land_commands: vec![(8.0, 0)],
             window_s: [0.0, 10.0],
         };
         let m = match_events(&input);
         assert_eq!((m.pushes, m.false_detections), (0, 0));
+        // The same landing event without the touch-down (detected in mid-air): false.
+        let mut mid_air = input.clone();
+        mid_air.causes.pop();
+        let m = match_events(&mid_air);
+        assert_eq!((m.false_detections, m.false_landings), (1, 1));
         // Just past the window after the contact ended: false.
         let mut late = input.clone();
         late.events[0].t_s = 2.0 + COLLISION_WINDOW_S + 0.01;

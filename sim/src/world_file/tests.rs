@@ -1,3 +1,6 @@
+//! Tests of the world file: every key reaches its field, errors, `--set`, the docs table and
+//! the example worlds.
+
 use super::*;
 
 fn apply(file: &WorldFile) -> Result<WorldConfig, WorldFileError> {
