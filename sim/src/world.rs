@@ -140,6 +140,10 @@ pub struct World {
     threads: usize,
     /// Downwash neighbour query: `(cell x, cell y, drone)` sorted, reused every refresh.
     columns: Vec<(i32, i32, u32)>,
+    /// Position and total thrust of the drone at each place of `columns`.
+    column_state: Vec<(Vec3, f32)>,
+    /// Downwash sum of the drone at each place of `columns`.
+    column_out: Vec<DownwashSum>,
 }
 
 impl core::fmt::Debug for World {
@@ -187,6 +191,8 @@ impl World {
             pool: None,
             threads: 1,
             columns: Vec::new(),
+            column_state: Vec::new(),
+            column_out: Vec::new(),
         })
     }
 
@@ -531,25 +537,30 @@ impl World {
     }
 
     /// At each broad-phase refresh: the surface under each drone (ground effect), the gusts, and
-    /// the downwash, all held until the next refresh. Serial and in index order: the result does
-    /// not depend on the thread count.
+    /// the downwash, all held until the next refresh. Each drone's result depends only on the
+    /// state at the refresh, so the thread count does not change it.
     fn update_aero(&mut self) {
         let dt_s = BROADPHASE_TICKS as f32 / FIRMWARE_HZ as f32;
         let boxes = &self.env.boxes;
         let env_c = &self.config.env;
-        for d in &mut self.drones {
-            // Highest floor or box top under the centre of mass and below it.
-            let mut ground = 0.0f32;
-            for b in boxes {
-                let p = d.pos;
-                let over = p.x > b.min_m.x && p.x < b.max_m.x && p.y > b.min_m.y && p.y < b.max_m.y;
-                if over && b.max_m.z <= p.z && b.max_m.z > ground {
-                    ground = b.max_m.z;
+        // Without boxes the surface is the floor (`ground_z_m` stays 0) and with still air
+        // there is nothing to draw: no pass over the drones.
+        if !boxes.is_empty() || env_c.gust_m_s > 0.0 {
+            for d in &mut self.drones {
+                // Highest floor or box top under the centre of mass and below it.
+                let mut ground = 0.0f32;
+                for b in boxes {
+                    let p = d.pos;
+                    let over =
+                        p.x > b.min_m.x && p.x < b.max_m.x && p.y > b.min_m.y && p.y < b.max_m.y;
+                    if over && b.max_m.z <= p.z && b.max_m.z > ground {
+                        ground = b.max_m.z;
+                    }
                 }
-            }
-            d.ground_z_m = ground;
-            if env_c.gust_m_s > 0.0 {
-                d.update_gust(&self.env.zig, env_c.wind_m_s, env_c.gust_m_s, dt_s, false);
+                d.ground_z_m = ground;
+                if env_c.gust_m_s > 0.0 {
+                    d.update_gust(&self.env.zig, env_c.wind_m_s, env_c.gust_m_s, dt_s, false);
+                }
             }
         }
         if env_c.downwash {
@@ -559,75 +570,62 @@ impl World {
 
     /// Downwash of every drone on the drones below it (model: [`DOWNWASH_WIDTH0_M`]), from a
     /// vertical-column query on a horizontal grid of cell size [`DOWNWASH_REACH_M`].
+    ///
+    /// The drones are sorted by cell (kept from the previous refresh, so nearly sorted: an
+    /// insertion sort), their positions and thrusts copied into a compact table in that order,
+    /// and each drone's three neighbouring cell columns found by cursors that only move forward
+    /// along the sorted table. Chunks of drones run on the pool; each drone's sum runs over its
+    /// neighbours in the same order whatever the chunking, so the result is bit-identical for
+    /// every thread count.
     fn update_downwash(&mut self) {
-        for d in &mut self.drones {
-            d.downwash_force_w = Vec3::ZERO;
-            d.downwash_torque_b = Vec3::ZERO;
-        }
-        if self.drones.len() < 2 {
+        let n = self.drones.len();
+        if n < 2 {
+            for d in &mut self.drones {
+                d.downwash_force_w = Vec3::ZERO;
+                d.downwash_torque_b = Vec3::ZERO;
+            }
             return;
         }
-        let inv_cell = 1.0 / DOWNWASH_REACH_M;
-        let cell = |p: Vec3| {
-            (
-                (p.x * inv_cell).floor().clamp(-1e9, 1e9) as i32,
-                (p.y * inv_cell).floor().clamp(-1e9, 1e9) as i32,
-            )
-        };
-        self.columns.clear();
-        for (i, d) in self.drones.iter().enumerate() {
-            let (cx, cy) = cell(d.pos);
-            self.columns.push((cx, cy, i as u32));
+        if self.columns.len() != n {
+            self.columns.clear();
+            self.columns.extend((0..n as u32).map(|i| (0, 0, i)));
         }
-        self.columns.sort_unstable();
-        let rotor_area = core::f32::consts::PI * ROTOR_RADIUS_M * ROTOR_RADIUS_M;
-        for j in 0..self.drones.len() {
-            let lower = &self.drones[j];
-            let (pj, qj) = (lower.pos, lower.world_from_body);
-            let (cx, cy) = cell(pj);
-            let rotors_w = lower.rotor_positions_b().map(|r| qj.rotate(r));
-            let (mut force, mut torque_w) = (0.0f32, Vec3::ZERO);
-            let mut any = false;
-            for gx in cx.saturating_sub(1)..=cx.saturating_add(1) {
-                let lo = self
-                    .columns
-                    .partition_point(|&(x, y, _)| (x, y) < (gx, cy.saturating_sub(1)));
-                for &(x, y, i) in &self.columns[lo..] {
-                    if x != gx || y > cy.saturating_add(1) {
-                        break;
-                    }
-                    let upper = &self.drones[i as usize];
-                    let d = upper.pos - pj;
-                    if !(DOWNWASH_MIN_DZ_M..=DOWNWASH_MAX_DZ_M).contains(&d.z) {
-                        continue;
-                    }
-                    let t = upper.thrust_total_n();
-                    if t <= 0.0 {
-                        continue;
-                    }
-                    let s = DOWNWASH_WIDTH0_M + DOWNWASH_SPREAD * d.z;
-                    let reach = 3.0 * s + 0.05;
-                    if d.x * d.x + d.y * d.y > reach * reach {
-                        continue;
-                    }
-                    let inv_s2 = 1.0 / (s * s);
-                    // Momentum flux through each rotor disc: T·A/(π s²)·exp(−r²/s²).
-                    let peak = t * rotor_area * inv_s2 * core::f32::consts::FRAC_1_PI;
-                    for r in &rotors_w {
-                        let dx = pj.x + r.x - upper.pos.x;
-                        let dy = pj.y + r.y - upper.pos.y;
-                        let f = peak * libm::expf(-(dx * dx + dy * dy) * inv_s2);
-                        force += f;
-                        // r × (0, 0, −f)
-                        torque_w += Vec3::new(-r.y * f, r.x * f, 0.0);
-                    }
-                    any = true;
-                }
-            }
-            if any {
-                let d = &mut self.drones[j];
-                d.downwash_force_w = Vec3::new(0.0, 0.0, -force);
-                d.downwash_torque_b = d.world_from_body.inverse_rotate(torque_w);
+        for c in &mut self.columns {
+            let (cx, cy) = downwash_cell(self.drones[c.2 as usize].pos);
+            (c.0, c.1) = (cx, cy);
+        }
+        if !insertion_sort_columns(&mut self.columns) {
+            self.columns.sort_unstable();
+        }
+        self.column_state.clear();
+        self.column_state
+            .extend(self.columns.iter().map(|&(_, _, i)| {
+                let d = &self.drones[i as usize];
+                (d.pos, d.thrust_total_n())
+            }));
+        self.column_out.clear();
+        self.column_out.resize(n, DownwashSum::default());
+        let (columns, state, drones) = (&self.columns, &self.column_state, &self.drones);
+        let run = |first: usize, out: &mut [DownwashSum]| {
+            downwash_chunk(columns, state, drones, first, out);
+        };
+        match &self.pool {
+            Some(pool) if n >= 2 * DOWNWASH_CHUNK => pool.install(|| {
+                self.column_out
+                    .par_chunks_mut(DOWNWASH_CHUNK)
+                    .enumerate()
+                    .for_each(|(c, out)| run(c * DOWNWASH_CHUNK, out));
+            }),
+            _ => run(0, &mut self.column_out),
+        }
+        for (&(_, _, j), s) in self.columns.iter().zip(&self.column_out) {
+            let d = &mut self.drones[j as usize];
+            if s.any {
+                d.downwash_force_w = Vec3::new(0.0, 0.0, -s.force_n);
+                d.downwash_torque_b = d.world_from_body.inverse_rotate(s.torque_w);
+            } else {
+                d.downwash_force_w = Vec3::ZERO;
+                d.downwash_torque_b = Vec3::ZERO;
             }
         }
     }
@@ -682,6 +680,131 @@ impl World {
             }
             _ => buckets.iter_mut().enumerate().for_each(run_island),
         }
+    }
+}
+
+/// Drones per parallel chunk of the downwash query.
+const DOWNWASH_CHUNK: usize = 128;
+
+/// The downwash on one drone, summed over the drones above it.
+#[derive(Clone, Copy, Debug, Default)]
+struct DownwashSum {
+    /// Downward force [N].
+    force_n: f32,
+    /// Torque about its centre of mass [N·m], world frame.
+    torque_w: Vec3,
+    /// Some drone above contributed.
+    any: bool,
+}
+
+/// The downwash query cell of a position.
+#[inline]
+fn downwash_cell(p: Vec3) -> (i32, i32) {
+    let inv_cell = 1.0 / DOWNWASH_REACH_M;
+    (
+        (p.x * inv_cell).floor().clamp(-1e9, 1e9) as i32,
+        (p.y * inv_cell).floor().clamp(-1e9, 1e9) as i32,
+    )
+}
+
+/// Sorts nearly sorted `columns`; gives up (returning `false`, still a permutation) after about
+/// 8 moves per element. Entries are unique (the drone index), so the order is the same whichever
+/// sort produced it.
+fn insertion_sort_columns(columns: &mut [(i32, i32, u32)]) -> bool {
+    let limit = 8 * columns.len() + 64;
+    let mut moves = 0;
+    for i in 1..columns.len() {
+        let x = columns[i];
+        let mut j = i;
+        while j > 0 && x < columns[j - 1] {
+            columns[j] = columns[j - 1];
+            j -= 1;
+            moves += 1;
+        }
+        columns[j] = x;
+        if moves > limit {
+            return false;
+        }
+    }
+    true
+}
+
+/// Downwash sums of the drones at places `first..first + out.len()` of the sorted `columns`
+/// (`state`: their positions and thrusts in the same order).
+fn downwash_chunk(
+    columns: &[(i32, i32, u32)],
+    state: &[(Vec3, f32)],
+    drones: &[Drone],
+    first: usize,
+    out: &mut [DownwashSum],
+) {
+    let rotor_area = core::f32::consts::PI * ROTOR_RADIUS_M * ROTOR_RADIUS_M;
+    // One cursor per neighbouring column x − 1, x, x + 1: the first place at or after
+    // `(gx, cy − 1)`. Both only grow along the sorted table.
+    let mut cursor = [0usize; 3];
+    for (k, sum) in out.iter_mut().enumerate() {
+        let k = first + k;
+        let (cx, cy, j) = columns[k];
+        let pj = state[k].0;
+        let mut rotors_w: Option<[Vec3; 4]> = None;
+        let (mut force, mut torque_w) = (0.0f32, Vec3::ZERO);
+        let mut any = false;
+        let y_lo = cy.saturating_sub(1);
+        let y_hi = cy.saturating_add(1);
+        for (o, gx) in [cx.saturating_sub(1), cx, cx.saturating_add(1)]
+            .into_iter()
+            .enumerate()
+        {
+            let lo = if k == first {
+                columns.partition_point(|&(x, y, _)| (x, y) < (gx, y_lo))
+            } else {
+                let mut lo = cursor[o];
+                while lo < columns.len() && (columns[lo].0, columns[lo].1) < (gx, y_lo) {
+                    lo += 1;
+                }
+                lo
+            };
+            cursor[o] = lo;
+            for (&(x, y, _), &(pu, t)) in columns[lo..].iter().zip(&state[lo..]) {
+                if x != gx || y > y_hi {
+                    break;
+                }
+                let d = pu - pj;
+                if !(DOWNWASH_MIN_DZ_M..=DOWNWASH_MAX_DZ_M).contains(&d.z) {
+                    continue;
+                }
+                if t <= 0.0 {
+                    continue;
+                }
+                let s = DOWNWASH_WIDTH0_M + DOWNWASH_SPREAD * d.z;
+                let reach = 3.0 * s + 0.05;
+                if d.x * d.x + d.y * d.y > reach * reach {
+                    continue;
+                }
+                let rotors = rotors_w.get_or_insert_with(|| {
+                    let lower = &drones[j as usize];
+                    let q = lower.world_from_body;
+                    lower.rotor_positions_b().map(|r| q.rotate(r))
+                });
+                let inv_s2 = 1.0 / (s * s);
+                // Momentum flux through each rotor disc: T·A/(π s²)·exp(−r²/s²).
+                let peak = t * rotor_area * inv_s2 * core::f32::consts::FRAC_1_PI;
+                for r in rotors.iter() {
+                    let dx = pj.x + r.x - pu.x;
+                    let dy = pj.y + r.y - pu.y;
+                    let f = peak * libm::expf(-(dx * dx + dy * dy) * inv_s2);
+                    force += f;
+                    // r × (0, 0, −f)
+                    torque_w += Vec3::new(-r.y * f, r.x * f, 0.0);
+                }
+                any = true;
+            }
+        }
+        *sum = DownwashSum {
+            force_n: force,
+            torque_w,
+            any,
+        };
     }
 }
 
