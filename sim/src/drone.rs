@@ -619,25 +619,24 @@ impl Drone {
         let dt = env.dt_s;
         let q = self.world_from_body;
         // Motors: lag of the effective PWM, thrust and rotor speed from Förster's fits.
+        // The four motors side by side without branches (selects), so that they can go as one
+        // 4-wide vector; the speed sum runs M1..M4 from zero.
         let mut thrust = [0.0f32; 4];
-        let mut speed_sum = 0.0f32;
-        for ((state, &target), (t, &gain)) in self
-            .motor_state
-            .iter_mut()
-            .zip(&self.motor_target)
-            .zip(thrust.iter_mut().zip(&self.thrust_gain))
-        {
+        let mut speed = [0.0f32; 4];
+        for i in 0..4 {
+            let (state, target) = (self.motor_state[i], self.motor_target[i]);
             // Asymmetric lag: τ_up while the rotor speeds up, τ_down while it slows.
-            let keep = if target > *state {
+            let keep = if target > state {
                 self.keep_up
             } else {
                 self.keep_down
             };
-            let s = lag_step(*state, target, keep);
-            *state = s;
-            *t = gain * thrust_from_pwm_n(s);
-            speed_sum += rotor_speed_rad_s(s);
+            let s = lag_step(state, target, keep);
+            self.motor_state[i] = s;
+            thrust[i] = self.thrust_gain[i] * thrust_from_pwm_n(s);
+            speed[i] = rotor_speed_rad_s(s);
         }
+        let speed_sum = 0.0 + speed[0] + speed[1] + speed[2] + speed[3];
         // Ground effect: only near a surface (the refresh keeps the surface height).
         if env.ground_effect && self.pos.z - self.ground_z_m < GROUND_EFFECT_MAX_HEIGHT_M {
             self.ground_effect(q, &mut thrust);

@@ -27,6 +27,12 @@ const SPIN: [f32; 4] = [1.0, -1.0, 1.0, -1.0];
 /// instead of by the series (a motor starting or stopping).
 const SERIES_LIMIT_RAD: f32 = 0.25;
 
+/// A phase step change `d` [rad] the series does not cover (NaN included).
+#[inline(always)]
+fn beyond_series(d: f32) -> bool {
+    d.abs() >= SERIES_LIMIT_RAD || d.is_nan()
+}
+
 /// Chance `p` as a threshold on a uniform `u32` draw (`u < threshold` with chance `p`).
 fn threshold(p: f32) -> u64 {
     let p = if p.is_finite() {
@@ -128,10 +134,13 @@ fn cis(x: f32) -> [f32; 2] {
 pub(crate) struct ImuState {
     gyro_bias: Vec3,
     accel_bias: Vec3,
-    /// Rotor phase of each motor as a unit complex number `(cos φ, sin φ)`.
-    rotor_phase: [[f32; 2]; 4],
+    /// Rotor phase of each motor as a unit complex number `cos φ + i sin φ`, real and imaginary
+    /// parts of M1..M4 in separate arrays (so the four rotors are computed side by side).
+    phase_re: [f32; 4],
+    phase_im: [f32; 4],
     /// Each rotor's phase step over one tick, `exp(i·ω·tick)`, for the speed `turn_speed`.
-    rotor_turn: [[f32; 2]; 4],
+    turn_re: [f32; 4],
+    turn_im: [f32; 4],
     turn_speed_rad_s: [f32; 4],
     /// The latest samples, one per tick (a ring; used only with a delay).
     history: [ImuSample; IMU_HISTORY_TICKS],
@@ -158,13 +167,15 @@ impl ImuState {
     }
 
     fn with_biases(gyro_bias: Vec3, accel_bias: Vec3, rng: &mut Xoshiro256PlusPlus) -> Self {
-        let rotor_phase =
+        let rotor_phase: [[f32; 2]; 4] =
             core::array::from_fn(|_| cis(rng.random_range(0.0..core::f32::consts::TAU)));
         Self {
             gyro_bias,
             accel_bias,
-            rotor_phase,
-            rotor_turn: [[1.0, 0.0]; 4],
+            phase_re: rotor_phase.map(|z| z[0]),
+            phase_im: rotor_phase.map(|z| z[1]),
+            turn_re: [1.0; 4],
+            turn_im: [0.0; 4],
             turn_speed_rad_s: [0.0; 4],
             history: [ImuSample::default(); IMU_HISTORY_TICKS],
             head: 0,
@@ -174,31 +185,64 @@ impl ImuState {
 
     /// Advances each rotor's phase by one tick at its present speed and returns the summed
     /// vibration [m/s²], body frame.
+    ///
+    /// The four rotors go side by side, without branches (selects instead), so the compiler
+    /// can compute them as one 4-wide vector; per rotor the arithmetic is the scalar one, and
+    /// the sum runs M1..M4 from zero as before.
     #[inline]
     fn vibration(&mut self, env: &SensorEnv, motor_state: &[f32; 4]) -> Vec3 {
-        let mut v = Vec3::ZERO;
+        let w = motor_state.map(rotor_speed_rad_s);
+        let mut far = false;
+        let mut step = [0.0f32; 4];
         for i in 0..4 {
-            let w = rotor_speed_rad_s(motor_state[i]);
-            let d = (w - self.turn_speed_rad_s[i]) * env.tick_s;
-            if d != 0.0 {
-                self.rotor_turn[i] = if d.abs() < SERIES_LIMIT_RAD {
-                    // exp(i·d) by its series (error < d⁷/5040 < 1e-8 rad): no sin per tick.
-                    let d2 = d * d;
-                    let c = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0));
-                    let s = d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0)));
-                    renorm(cmul(self.rotor_turn[i], [c, s]))
-                } else {
-                    cis(w * env.tick_s)
-                };
-                self.turn_speed_rad_s[i] = w;
-            }
-            let [re, im] = renorm(cmul(self.rotor_phase[i], self.rotor_turn[i]));
-            self.rotor_phase[i] = [re, im];
-            let a = env.vibration_per_w2 * w * w;
-            let axy = a * VIBRATION_XY_SHARE;
-            v += Vec3::new(axy * re, axy * SPIN[i] * im, a * im);
+            let d = (w[i] - self.turn_speed_rad_s[i]) * env.tick_s;
+            step[i] = d;
+            let changed = d != 0.0;
+            far |= beyond_series(d);
+            // exp(i·d) by its series (error < d⁷/5040 < 1e-8 rad): no sin per tick.
+            let d2 = d * d;
+            let c = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0));
+            let s = d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0)));
+            let [re, im] = renorm(cmul([self.turn_re[i], self.turn_im[i]], [c, s]));
+            self.turn_re[i] = if changed { re } else { self.turn_re[i] };
+            self.turn_im[i] = if changed { im } else { self.turn_im[i] };
+            self.turn_speed_rad_s[i] = if changed {
+                w[i]
+            } else {
+                self.turn_speed_rad_s[i]
+            };
         }
-        v
+        if far {
+            self.turn_exactly(env, &w, &step);
+        }
+        let (mut x, mut y, mut z) = ([0.0f32; 4], [0.0f32; 4], [0.0f32; 4]);
+        for i in 0..4 {
+            let [re, im] = renorm(cmul(
+                [self.phase_re[i], self.phase_im[i]],
+                [self.turn_re[i], self.turn_im[i]],
+            ));
+            self.phase_re[i] = re;
+            self.phase_im[i] = im;
+            let a = env.vibration_per_w2 * w[i] * w[i];
+            let axy = a * VIBRATION_XY_SHARE;
+            x[i] = axy * re;
+            y[i] = axy * SPIN[i] * im;
+            z[i] = a * im;
+        }
+        let sum = |v: [f32; 4]| 0.0 + v[0] + v[1] + v[2] + v[3];
+        Vec3::new(sum(x), sum(y), sum(z))
+    }
+
+    /// The rotors whose phase step changed by [`SERIES_LIMIT_RAD`] or more over the tick
+    /// (`step`; a motor starting or stopping): their phase step recomputed exactly.
+    #[cold]
+    #[inline(never)]
+    fn turn_exactly(&mut self, env: &SensorEnv, w: &[f32; 4], step: &[f32; 4]) {
+        for (i, &d) in step.iter().enumerate() {
+            if beyond_series(d) {
+                [self.turn_re[i], self.turn_im[i]] = cis(w[i] * env.tick_s);
+            }
+        }
     }
 
     /// The sample the firmware reads at this tick: the true body rate `omega_rad_s` and
@@ -351,7 +395,7 @@ mod tests {
         let env = SensorEnv::new(&c);
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
         let mut imu = ImuState::new(&c, &mut rng);
-        let mut phase = f64::from(imu.rotor_phase[0][1].atan2(imu.rotor_phase[0][0]));
+        let mut phase = f64::from(imu.phase_im[0].atan2(imu.phase_re[0]));
         // Ramp from 0 through hover speed and back, the way a motor lag moves.
         let mut s = 0.0f32;
         for k in 0..20_000 {
@@ -360,7 +404,7 @@ mod tests {
             let _ = imu.vibration(&env, &[s; 4]);
             phase += f64::from(rotor_speed_rad_s(s)) * f64::from(env.tick_s);
         }
-        let got = f64::from(imu.rotor_phase[0][1].atan2(imu.rotor_phase[0][0]));
+        let got = f64::from(imu.phase_im[0].atan2(imu.phase_re[0]));
         let err = (got - phase).rem_euclid(core::f64::consts::TAU);
         let err = err.min(core::f64::consts::TAU - err);
         assert!(err < 1e-2, "phase error {err} rad after 40 s");

@@ -144,6 +144,10 @@ pub struct World {
     column_state: Vec<(Vec3, f32)>,
     /// Downwash sum of the drone at each place of `columns`.
     column_out: Vec<DownwashSum>,
+    /// Position and total thrust of each drone at the latest refresh, by drone index.
+    aero_snap: Vec<(Vec3, f32)>,
+    /// Drone `i` had downwash set at the latest refresh.
+    had_downwash: Vec<bool>,
 }
 
 impl core::fmt::Debug for World {
@@ -193,6 +197,8 @@ impl World {
             columns: Vec::new(),
             column_state: Vec::new(),
             column_out: Vec::new(),
+            aero_snap: Vec::new(),
+            had_downwash: Vec::new(),
         })
     }
 
@@ -514,7 +520,12 @@ impl World {
         // in speed meanwhile (BROADPHASE_SLACK_M over the interval: 2 m/s gained in 10 ms, far
         // more than thrust or a push gives).
         let interval_s = BROADPHASE_TICKS as f32 / FIRMWARE_HZ as f32;
+        // One pass over the drones for the whole refresh: the spheres, and the position and
+        // thrust of each drone for the downwash.
+        self.aero_snap.clear();
+        let snap = &mut self.aero_snap;
         self.broad.set_spheres(self.drones.iter().map(|d| {
+            snap.push((d.pos, d.thrust_total_n()));
             (
                 d.pos,
                 DRONE_RADIUS_M + d.vel.norm() * interval_s + BROADPHASE_SLACK_M,
@@ -590,8 +601,10 @@ impl World {
             self.columns.clear();
             self.columns.extend((0..n as u32).map(|i| (0, 0, i)));
         }
+        // The positions and thrusts at this refresh, taken by `update_islands`.
+        let snap = &self.aero_snap;
         for c in &mut self.columns {
-            let (cx, cy) = downwash_cell(self.drones[c.2 as usize].pos);
+            let (cx, cy) = downwash_cell(snap[c.2 as usize].0);
             (c.0, c.1) = (cx, cy);
         }
         if !insertion_sort_columns(&mut self.columns) {
@@ -599,10 +612,7 @@ impl World {
         }
         self.column_state.clear();
         self.column_state
-            .extend(self.columns.iter().map(|&(_, _, i)| {
-                let d = &self.drones[i as usize];
-                (d.pos, d.thrust_total_n())
-            }));
+            .extend(self.columns.iter().map(|&(_, _, i)| snap[i as usize]));
         self.column_out.clear();
         self.column_out.resize(n, DownwashSum::default());
         let (columns, state, drones) = (&self.columns, &self.column_state, &self.drones);
@@ -618,7 +628,15 @@ impl World {
             }),
             _ => run(0, &mut self.column_out),
         }
+        // Written only where there is downwash now or was at the previous refresh (the others
+        // hold zero already): no pass over the drones when nobody flies above anybody.
+        self.had_downwash.resize(n, false);
         for (&(_, _, j), s) in self.columns.iter().zip(&self.column_out) {
+            let had = &mut self.had_downwash[j as usize];
+            if !(s.any || *had) {
+                continue;
+            }
+            *had = s.any;
             let d = &mut self.drones[j as usize];
             if s.any {
                 d.downwash_force_w = Vec3::new(0.0, 0.0, -s.force_n);
