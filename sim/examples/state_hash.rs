@@ -1,13 +1,36 @@
 //! Prints a hash of every drone's true state after the hover benchmark's take-off and `secs`
 //! simulated seconds, to check that a change to the simulator is bit-identical:
-//! `cargo run -p swarmdeck-sim --example state_hash -- [n_drones] [threads] [secs]`.
+//! `cargo run -p swarmdeck-sim --example state_hash -- [n_drones] [threads] [secs] [stack]`.
+//! With `stack`, the drones instead stand in a 0.3 m grid at two heights, motors on a fixed PWM
+//! near hover, so the downwash of the upper ones acts on the lower ones.
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let n = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(64);
     let threads = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1);
     let secs = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(2.0);
-    let Some(mut world) = swarmdeck_sim::bench::hover_world(n, threads) else {
+    let stack = args.get(4).is_some_and(|s| s == "stack");
+    let world = if stack {
+        let spawns: Vec<_> = (0..n)
+            .map(|i| {
+                let (x, y) = ((i % 4) as f32 * 0.3, ((i / 4) % 4) as f32 * 0.3);
+                let z = 0.5 + 0.4 * (i / 16) as f32;
+                swarmdeck_sim::DroneSpawn::at(swarmdeck_firmware::math::Vec3::new(x, y, z))
+            })
+            .collect();
+        swarmdeck_sim::World::new(swarmdeck_sim::WorldConfig::default(), &spawns)
+            .ok()
+            .map(|mut w| {
+                w.set_threads(threads);
+                for i in 0..n {
+                    let _ = w.set_motor_override(i, Some([40_000, 40_500, 40_000, 39_500]));
+                }
+                w
+            })
+    } else {
+        swarmdeck_sim::bench::hover_world(n, threads)
+    };
+    let Some(mut world) = world else {
         return;
     };
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;

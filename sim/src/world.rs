@@ -616,8 +616,11 @@ impl World {
         self.column_out.clear();
         self.column_out.resize(n, DownwashSum::default());
         let (columns, state, drones) = (&self.columns, &self.column_state, &self.drones);
+        // The highest drone: one below it by less than the least height difference has nobody
+        // above it (`top − z ≥ u − z` for every drone `u`, rounding included).
+        let top_z = state.iter().fold(f32::NEG_INFINITY, |m, s| m.max(s.0.z));
         let run = |first: usize, out: &mut [DownwashSum]| {
-            downwash_chunk(columns, state, drones, first, out);
+            downwash_chunk(columns, state, drones, top_z, first, out);
         };
         match &self.pool {
             Some(pool) if n >= 2 * DOWNWASH_CHUNK => pool.install(|| {
@@ -753,17 +756,25 @@ fn downwash_chunk(
     columns: &[(i32, i32, u32)],
     state: &[(Vec3, f32)],
     drones: &[Drone],
+    top_z: f32,
     first: usize,
     out: &mut [DownwashSum],
 ) {
     let rotor_area = core::f32::consts::PI * ROTOR_RADIUS_M * ROTOR_RADIUS_M;
     // One cursor per neighbouring column x − 1, x, x + 1: the first place at or after
-    // `(gx, cy − 1)`. Both only grow along the sorted table.
+    // `(gx, cy − 1)`. All three only grow along the sorted table, so any earlier value is a valid
+    // start for the walk.
     let mut cursor = [0usize; 3];
+    let mut cursor_valid = false;
     for (k, sum) in out.iter_mut().enumerate() {
         let k = first + k;
         let (cx, cy, j) = columns[k];
         let pj = state[k].0;
+        if top_z - pj.z < DOWNWASH_MIN_DZ_M {
+            // Nobody high enough above: no sum. The cursors stay valid: they only move forward.
+            *sum = DownwashSum::default();
+            continue;
+        }
         let mut rotors_w: Option<[Vec3; 4]> = None;
         let (mut force, mut torque_w) = (0.0f32, Vec3::ZERO);
         let mut any = false;
@@ -773,7 +784,7 @@ fn downwash_chunk(
             .into_iter()
             .enumerate()
         {
-            let lo = if k == first {
+            let lo = if !cursor_valid {
                 columns.partition_point(|&(x, y, _)| (x, y) < (gx, y_lo))
             } else {
                 let mut lo = cursor[o];
@@ -818,6 +829,7 @@ fn downwash_chunk(
                 any = true;
             }
         }
+        cursor_valid = true;
         *sum = DownwashSum {
             force_n: force,
             torque_w,
