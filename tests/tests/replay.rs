@@ -119,11 +119,18 @@ async fn a_recorded_flight_replays_with_pause_and_seek() {
         .post("/replay", &json!({"action": "seek", "position_s": 1.0}))
         .await;
     assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
+    // A frame sent before the seek may still be on its way: wait (a bounded number of frames)
+    // for the first one from before the old position.
     let mut seen = None;
+    let mut frames_after_seek = 0;
     while let Some(v) = next_json(&mut ws).await {
         if v["kind"] == "telemetry" {
-            seen = Some(v);
-            break;
+            frames_after_seek += 1;
+            let t = v["frame"]["t_s"].as_f64().unwrap_or(-1.0);
+            if t < 3.0 || frames_after_seek > 10 {
+                seen = Some(v);
+                break;
+            }
         }
     }
     let frame = seen.expect("a frame after the seek");

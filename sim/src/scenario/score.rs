@@ -12,7 +12,7 @@
 //! - A `landing_detected` event at `t` has a cause only while an actual landing is under way
 //!   and the drone is on something: a land command to that drone at `c` with
 //!   `c ≤ t ≤ c + LANDING_WINDOW_S`, and a floor, box or drone contact active in
-//!   `[t − COLLISION_WINDOW_S, t]`. A landing event at any other time, or in mid-air during a
+//!   `[t − COLLISION_WINDOW_S, t + LANDING_TOUCH_TOLERANCE_S]`. A landing event at any other time, or in mid-air during a
 //!   landing (the motors cut above the floor), is false.
 //!
 //! "Armed": the firmware's collision detector re-arms 1.5 s after take-off and after each
@@ -24,6 +24,9 @@ use swarmdeck_firmware::math::Vec3;
 /// Longest time from the start of a cause to the collision event it explains [s]; an event
 /// also counts as caused while its cause is still active.
 pub const COLLISION_WINDOW_S: f64 = 0.6;
+/// A landing event still counts as caused when the touch-down comes this soon after it [s]
+/// (a detection a few centimetres above the floor: in 0.1 s a drone falls 5 cm).
+pub const LANDING_TOUCH_TOLERANCE_S: f64 = 0.1;
 /// Longest time from a land command to the landing event it explains [s].
 pub const LANDING_WINDOW_S: f64 = 12.0;
 /// A contact (floor, box or another drone) at a speed above this is a crash [m/s].
@@ -161,7 +164,7 @@ pub fn match_events(input: &ScorerInput) -> Matching {
                     && input.causes.iter().any(|c| {
                         c.drone == e.drone
                             && c.push_direction.is_none()
-                            && c.start_s <= e.t_s
+                            && c.start_s <= e.t_s + LANDING_TOUCH_TOLERANCE_S
                             && c.end_s >= e.t_s - COLLISION_WINDOW_S
                     })
             }
