@@ -1,5 +1,6 @@
-//! Streamed setpoints: the legacy RPYT commander (port 3, reference §1.3) and the generic
-//! setpoints and meta commands (port 7, §1.4).
+//! Streamed setpoints: the legacy RPYT commander (port 3) and the generic setpoints and meta
+//! commands (port 7), as Bitcraze's CRTP documentation lays them out; byte vectors cross-checked against
+//! cflib 0.1.34 in `tests/cflib_interop.rs`.
 //!
 //! Every field holds the value **as sent on the wire**. Sign conventions to know:
 //! * RPYT: the stock Python client sends `-pitch` (its API takes pitch nose-up positive, the
@@ -103,7 +104,7 @@ pub struct Hover {
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct AltHold {
-    /// Roll (the firmware comment says rad, the field it fills is in deg; reference §7.2).
+    /// Roll (the firmware comment says rad, the field it fills is in deg; the stock firmware converts it as degrees).
     pub roll: f32,
     /// Pitch (same unit caveat as `roll`).
     pub pitch: f32,
@@ -152,7 +153,7 @@ pub struct FullState {
     /// Attitude, compressed with [`crate::compress_quat`].
     pub quat: u32,
     /// Body rates roll, pitch, yaw [mrad/s] (the firmware reads milliradians; the Python client
-    /// documents degrees but just multiplies its argument by 1000: reference §7.3).
+    /// documents degrees but just multiplies its argument by 1000).
     pub rate_mrad_s: [i16; 3],
 }
 

@@ -1,4 +1,4 @@
-//! CRC-32 for the log and param TOC info replies (reference §1.9, §1.10).
+//! CRC-32 for the log and param TOC info replies (the TOC CRC of Bitcraze's CRTP documentation, log and param services).
 //!
 //! The standard IEEE 802.3 CRC-32 (reflected polynomial `0xEDB88320`, initial value and final
 //! XOR `0xFFFFFFFF`; `crc32(b"123456789") == 0xCBF43926`), the one the stock firmware uses.

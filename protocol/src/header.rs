@@ -1,4 +1,4 @@
-//! The CRTP header byte, the port list and the raw packet (reference §1.1, §1.2).
+//! The CRTP header byte, the port list and the raw packet (as in Bitcraze's CRTP documentation).
 
 use crate::error::DecodeError;
 
@@ -6,7 +6,8 @@ use crate::error::DecodeError;
 pub const MAX_PAYLOAD: usize = 30;
 
 /// The header's link bits (3..2) as the stock Python client and crazyflie_cpp set them
-/// (`0b11`). The radio's safelink overwrites them per packet (§1.12).
+/// (`0b11`). The radio's safelink overwrites them per packet (the Crazyradio's
+/// safelink mode: alternating bits against duplicates).
 pub const LINK_BITS_DEFAULT: u8 = 0b11;
 
 /// A CRTP port: which service a packet is for (header bits 7..4).

@@ -1,4 +1,4 @@
-//! High-level commander, port 8 channel 0 (reference §1.7). Yaw in radians; a group mask of
+//! High-level commander, port 8 channel 0 (Bitcraze's CRTP documentation). Yaw in radians; a group mask of
 //! 0 addresses every drone, otherwise a drone obeys when `mask & hlCommander.groupmask != 0`.
 
 use crate::error::DecodeError;

@@ -1,4 +1,4 @@
-//! Localization, port 6 (reference §1.6): external position and pose from motion capture,
+//! Localization, port 6 (Bitcraze's CRTP documentation): external position and pose from motion capture,
 //! and the packed forms for broadcasting a whole swarm's poses.
 
 use crate::bounded::BoundedVec;

@@ -1,4 +1,4 @@
-//! Log service, port 5 (reference §1.9): TOC (channel 0), block control (channel 1), data
+//! Log service, port 5 (Bitcraze's CRTP documentation): TOC (channel 0), block control (channel 1), data
 //! (channel 2). Limits of the stock firmware: 16 blocks, 128 variables, 26 value bytes per
 //! block.
 

@@ -1,4 +1,4 @@
-//! Param service, port 2 (reference §1.10): TOC (channel 0), read (1), write (2), misc (3).
+//! Param service, port 2 (Bitcraze's CRTP documentation): TOC (channel 0), read (1), write (2), misc (3).
 //! Values travel as raw little-endian bytes: their type comes from the TOC; use
 //! [`crate::ParamValue::decode`] with it.
 

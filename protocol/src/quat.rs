@@ -1,5 +1,5 @@
 //! Quaternion compression into 32 bits, as the stock firmware's `quatcompress.h` does it
-//! (reference §1.5). Used by the full-state setpoint and the packed external pose.
+//! (the stock firmware's `quatcompress` layout, cross-checked against cflib). Used by the full-state setpoint and the packed external pose.
 //!
 //! Quaternion order here is the firmware's `[x, y, z, w]`. Bits 31..30 hold the index of the
 //! component with the largest magnitude; the other three follow in increasing index order,

@@ -1,4 +1,4 @@
-//! Supervisor (port 9, reference §1.11) and platform (port 13, §1.2) services.
+//! Supervisor (port 9, as documented publicly: the supervisor port) and platform (port 13, the CRTP port list) services.
 
 use crate::bounded::BoundedVec;
 use crate::error::DecodeError;

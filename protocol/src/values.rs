@@ -1,4 +1,4 @@
-//! Log and param variable types and typed values (reference §1.9, §1.10). The two services
+//! Log and param variable types and typed values (as documented publicly: the log service, the param service). The two services
 //! number their types differently: log `7` is a float, param `0x06` is a float.
 
 use crate::bounded::BoundedVec;

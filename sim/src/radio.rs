@@ -1,5 +1,5 @@
 //! The simulated radio medium: one Crazyradio (the ESB primary transmitter, PTX) talking to
-//! drones that are reachable only through CRTP bytes (reference §1.12, §2.3).
+//! drones that are reachable only through CRTP bytes (as documented publicly: the Crazyradio safelink and broadcast address, the Crazyradio USB protocol).
 //!
 //! The Crazyradio is the only one that transmits on its own initiative: every uplink packet is
 //! a USB OUT transfer, sent on the air, and (unless it is a broadcast) answered by the drone's
@@ -36,7 +36,7 @@
 //! A full-size acked exchange (31 bytes up, 31 bytes of ack payload, no retry) is
 //! `210 + 130 + 161 + 130 + 161 + 210 = 1002 µs`: ≈ 1,000 packets/s, the figure quoted for a
 //! Crazyradio at 2 Mbit/s (the two USB transfers, not the air, are most of it). A null poll
-//! with an empty ack takes 758 µs. A broadcast has no ack and no IN transfer (§2.3: "with ack
+//! with an empty ack takes 758 µs. A broadcast has no ack and no IN transfer (the Crazyradio USB protocol: "with ack
 //! disabled there is no IN transaction"): `210 + 130 + 161 = 501 µs` for a full packet. The
 //! default ARD of 500 µs is what the Crazyradio's "ARD by ack length" setting (`0xA0`, 32-byte
 //! ack) needs at 2 Mbit/s: turnaround + a 32-byte ack = 295 µs, rounded up to the 250 µs steps
@@ -53,7 +53,7 @@
 //! ack payload ([`RadioEndpoint::ack_payload`]), whether or not that ack then gets through. So
 //! a lost ack means the drone sees the same bytes again on the retry, and the ack payload it
 //! gave away is gone unless its link layer keeps it. The medium leaves this to the ends, as the
-//! real air does: **safelink** (§1.12) is the two toggle bits in the CRTP header (bit 3 uplink,
+//! real air does: **safelink** (the Crazyradio safelink and broadcast address) is the two toggle bits in the CRTP header (bit 3 uplink,
 //! bit 2 downlink) that the host sets and the drone's nRF checks; the medium carries them as
 //! any other bits, so a drone with safelink drops the duplicates and re-sends unconfirmed
 //! downlink packets, and a drone without it sees every duplicate. [`SafelinkHost`] is the host
@@ -401,7 +401,7 @@ impl RadioEvent {
         }
     }
 
-    /// The Crazyradio's USB status byte for a unicast (§2.3): bit 0 ack received, bits 4–7
+    /// The Crazyradio's USB status byte for a unicast (the Crazyradio USB protocol): bit 0 ack received, bits 4–7
     /// retry count; `None` for a broadcast (no IN transfer).
     pub fn status_byte(&self) -> Option<u8> {
         match *self {
@@ -507,7 +507,7 @@ pub struct RadioStats {
     pub queued: usize,
 }
 
-/// Host side of safelink (§1.12): the two toggle bits that let both ends drop the duplicates
+/// Host side of safelink (the Crazyradio safelink and broadcast address): the two toggle bits that let both ends drop the duplicates
 /// retries make. Stop-and-wait: frame one packet, send it, wait for its event, call
 /// [`on_acked`](Self::on_acked) or re-send the same framed bytes after a loss.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]

@@ -530,12 +530,14 @@ pub fn keys_markdown() -> String {
 #[derive(Debug, thiserror::Error)]
 pub enum WorldFileError {
     /// The file could not be read.
-    #[error("reading the world file {path}: {source}")]
+    // The cause is part of the message (one line for the CLI), not a `source`, so that an
+    // error chain printed with `{:#}` does not repeat it.
+    #[error("reading the world file {path}: {error}")]
     Read {
         /// The file.
         path: String,
         /// What the OS said.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// The file is not valid TOML.
     #[error("world file: {0}")]
@@ -597,12 +599,12 @@ pub enum WorldFileError {
     #[error("world key `{0}` is set twice")]
     DuplicateKey(&'static str),
     /// The values are each in range but the world refuses them together.
-    #[error("world key `{key}`: {source}")]
+    #[error("world key `{key}`: {error}")]
     Invalid {
         /// The key (or field) concerned.
         key: String,
         /// What the world said.
-        source: ConfigError,
+        error: ConfigError,
     },
 }
 
@@ -639,9 +641,9 @@ impl WorldFile {
 
     /// Reads and parses a world file.
     pub fn from_path(path: &Path) -> Result<Self, WorldFileError> {
-        let text = std::fs::read_to_string(path).map_err(|source| WorldFileError::Read {
+        let text = std::fs::read_to_string(path).map_err(|error| WorldFileError::Read {
             path: path.display().to_string(),
-            source,
+            error,
         })?;
         Self::from_toml_str(&text).map_err(|e| match e {
             WorldFileError::Toml(m) => WorldFileError::Toml(format!("{}: {m}", path.display())),
@@ -729,9 +731,9 @@ impl WorldFile {
         for (index, value, _) in self.sorted() {
             write(&KEYS[*index], value, &mut c);
         }
-        c.validate().map_err(|source| WorldFileError::Invalid {
-            key: field_of(&source).to_owned(),
-            source,
+        c.validate().map_err(|error| WorldFileError::Invalid {
+            key: field_of(&error).to_owned(),
+            error,
         })?;
         *config = c;
         Ok(())

@@ -10,7 +10,7 @@
 use swarmdeck_firmware::math::Vec3;
 use swarmdeck_firmware::{Command, FlightState};
 use swarmdeck_sim::scenario::{
-    Controller, ScenarioConfig, ScenarioName, ScenarioReport, StickIntegrator, Sticks,
+    Controller, ScenarioConfig, ScenarioName, ScenarioReport, StickIntegrator, smooth_sticks,
 };
 use swarmdeck_sim::{DroneSpawn, World, WorldConfig};
 
@@ -25,20 +25,6 @@ fn fly(name: ScenarioName, seed: u64, drones: usize, controller: Controller) -> 
         },
     )
     .expect("valid scenario config")
-}
-
-/// The manual scenario's stick profile (a copy of the runner's, for the instrumented replica).
-fn stick_profile(t: f64) -> Sticks {
-    let tau = core::f64::consts::TAU;
-    let forward = (tau * t / 10.0).sin();
-    let left = (tau * t / 7.5).sin() * (tau * t / 30.0).sin().abs().sqrt();
-    let up = 0.3 * (tau * t / 12.0).sin();
-    Sticks {
-        forward: forward as f32,
-        left: left as f32,
-        up: up as f32,
-        yaw_left: 0.0,
-    }
 }
 
 /// Tilt of the body z axis from the world z axis [deg].
@@ -97,7 +83,7 @@ fn instrumented_manual(seed: u64, dropouts: bool) -> Peak {
     let mut step = 0u64;
     while w.time_s() - t0 < 30.0 {
         if step.is_multiple_of(steps_per_stream) {
-            let sp = stick.update(stick_profile(w.time_s() - t0), 0.02);
+            let sp = stick.update(smooth_sticks(w.time_s() - t0), 0.02);
             let _ = w.command(0, Command::Setpoint(sp));
         }
         w.step();
@@ -186,7 +172,7 @@ fn forced_dropout_peak_deg(gap_predict: bool, occlude_s: f64) -> f32 {
     while w.time_s() - t0 < end + 0.5 {
         let t = w.time_s() - t0;
         if step.is_multiple_of(steps_per_stream) {
-            let sp = stick.update(stick_profile(t), 0.02);
+            let sp = stick.update(smooth_sticks(t), 0.02);
             let _ = w.command(0, Command::Setpoint(sp));
         }
         w.set_mocap_occluded(0, occlude_s > 0.0 && (start..end).contains(&t))

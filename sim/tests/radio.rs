@@ -32,7 +32,7 @@ impl RadioEndpoint for Plain {
     }
 }
 
-/// A drone with safelink (the nRF side of §1.12): drops uplink repeats by the up toggle and
+/// A drone with safelink (the nRF side of the Crazyradio safelink and broadcast address): drops uplink repeats by the up toggle and
 /// keeps each downlink packet until the down toggle says the host got it.
 struct Safe {
     enabled: bool,

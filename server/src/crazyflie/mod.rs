@@ -6,7 +6,7 @@
 //!   and starts log blocks for the wanted variables and decodes their data into
 //!   [`Telemetry`]. [`TELEMETRY_VARIABLES`] are the variables the server wants.
 //!
-//! # Protocol (reference §1.9)
+//! # Protocol (as documented publicly: the log service)
 //! 1. `GET_INFO_V2` → count, CRC, max blocks and variables. A CRC in the cache (with the same
 //!    count) skips step 2.
 //! 2. `GET_ITEM_V2` for ids `0..count`, a few in flight (each answered with its id).

@@ -34,7 +34,7 @@ pub use uri::{
 pub struct RadioAddress(pub [u8; 5]);
 
 impl RadioAddress {
-    /// The address every Crazyflie also listens on: `FF E7 E7 E7 E7` (reference §1.12).
+    /// The address every Crazyflie also listens on: `FF E7 E7 E7 E7` (as documented publicly: the Crazyradio safelink and broadcast address).
     pub const BROADCAST: Self = Self([0xFF, 0xE7, 0xE7, 0xE7, 0xE7]);
 
     /// Parses 1 to 10 hex digits, left-padded with zeros (as cflib and crazyflie-link do).

@@ -1,4 +1,4 @@
-//! Link URIs: which link to open and how (reference §2.4).
+//! Link URIs: which link to open and how (as documented publicly: the cflib link URI format).
 //!
 //! Grammar (one URI per link; options after `?`, separated by `&`):
 //!

@@ -1,4 +1,4 @@
-//! OptiTrack NatNet over UDP (reference §4): the datagram parsers and the client task.
+//! OptiTrack NatNet over UDP (the vendor's published protocol description): the datagram parsers and the client task.
 //!
 //! Implemented from the documented byte layout (little-endian; a 4-byte header `u16 messageId,
 //! u16 nBytes`, then `nBytes` of payload). NatNet 3.x and 4.x are supported; from 4.1 on each

@@ -1,4 +1,4 @@
-//! Vicon Tracker "UDP Object Stream" (reference §4): the packet parser and the receiver task.
+//! Vicon Tracker "UDP Object Stream" (the vendor's published protocol description): the packet parser and the receiver task.
 //!
 //! Packet (little-endian): `u32 FrameNumber; u8 ItemsInBlock;` then per item `u8 ItemID;
 //! u16 ItemDataSize;` and `ItemDataSize` bytes. An object item (`ItemID` 0) has at least 72
@@ -7,9 +7,9 @@
 //!
 //! Orientation: the three angles are taken as rotations about the **fixed (world) axes X, then
 //! Y, then Z** ("static XYZ", the roll–pitch–yaw convention of ROS `quaternion_from_euler`):
-//! `R = Rz(RotZ) · Ry(RotY) · Rx(RotX)`, equivalently intrinsic z-y′-x″. The reference flags
-//! the Tracker's convention as unverified (§7 item 6): check one pose against Tracker's display
-//! before flying.
+//! `R = Rz(RotZ) · Ry(RotY) · Rx(RotX)`, equivalently intrinsic z-y′-x″. This convention is
+//! unverified against a real Tracker (no hardware here): check one pose against Tracker's
+//! display before flying.
 
 use std::net::{IpAddr, Ipv4Addr, SocketAddr};
 use std::time::Instant;

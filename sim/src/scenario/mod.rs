@@ -9,7 +9,7 @@ mod stick;
 
 pub use report::{ScenarioEvent, ScenarioReport, TraceSample};
 pub use runner::run;
-pub use stick::{StickIntegrator, Sticks};
+pub use stick::{StickIntegrator, Sticks, smooth_sticks};
 
 impl Controller {
     /// The CLI name.

@@ -8,7 +8,7 @@
 use super::radio_path::RadioPath;
 use super::report::{ScenarioEvent, ScenarioReport, TraceSample};
 use super::score::{self, Cause, CrashSample, ScoredEvent, ScoredKind, ScorerInput};
-use super::stick::{StickIntegrator, Sticks};
+use super::stick::{StickIntegrator, Sticks, smooth_sticks};
 use super::{CommandPath, ScenarioConfig, ScenarioName};
 use crate::config::{BoxObstacle, ConfigError, DroneSpawn, WorldConfig};
 use crate::world::{MocapLink, Push, World};
@@ -719,20 +719,6 @@ fn stick_profile(t: f64) -> Sticks {
 /// Duration of the manual profile [s].
 fn manual_duration_s() -> f64 {
     MANUAL_SMOOTH_S + MANUAL_SNAPS.iter().map(|s| s.0).sum::<f64>()
-}
-
-/// The smooth stick profile, reaching full deflection (1.5 m/s) on each axis.
-fn smooth_sticks(t: f64) -> Sticks {
-    let tau = core::f64::consts::TAU;
-    let forward = (tau * t / 10.0).sin();
-    let left = (tau * t / 7.5).sin() * (tau * t / 30.0).sin().abs().sqrt();
-    let up = 0.3 * (tau * t / 12.0).sin();
-    Sticks {
-        forward: forward as f32,
-        left: left as f32,
-        up: up as f32,
-        yaw_left: 0.0,
-    }
 }
 
 /// Manual: the stick profile drives the setpoint through [`StickIntegrator`]: 30 s smooth, then

@@ -126,6 +126,21 @@ impl StickIntegrator {
     }
 }
 
+/// The manual scenario's smooth stick profile at `t` [s] into it (its first 30 s), reaching full
+/// deflection (1.5 m/s) on each axis.
+pub fn smooth_sticks(t: f64) -> Sticks {
+    let tau = core::f64::consts::TAU;
+    let forward = (tau * t / 10.0).sin();
+    let left = (tau * t / 7.5).sin() * (tau * t / 30.0).sin().abs().sqrt();
+    let up = 0.3 * (tau * t / 12.0).sin();
+    Sticks {
+        forward: forward as f32,
+        left: left as f32,
+        up: up as f32,
+        yaw_left: 0.0,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,4 +1,4 @@
-//! The Crazyradio PA / 2.0 driver (legacy USB protocol, reference §2.2–2.3) over a
+//! The Crazyradio PA / 2.0 driver (legacy USB protocol, as documented publicly: the Crazyradio USB protocol) over a
 //! [`UsbDevice`]: vendor control requests for the radio settings, then one bulk OUT per packet
 //! and, with acks on, one bulk IN for the ack status and payload.
 //!
@@ -281,7 +281,7 @@ impl<D: UsbDevice> Crazyradio<D> {
     }
 
     /// Sends two broadcast packets of the same length in one USB transfer: with acks off the
-    /// firmware splits an OUT of more than 32 bytes into two equal halves (§2.3).
+    /// firmware splits an OUT of more than 32 bytes into two equal halves (the Crazyradio USB protocol).
     pub fn send_broadcast_pair(&mut self, first: &[u8], second: &[u8]) -> Result<(), LinkError> {
         check_len(first)?;
         if first.len() != second.len() || first.len() * 2 <= MAX_RADIO_PACKET {

@@ -1,4 +1,4 @@
-//! The Crazyradio link: a Crazyradio PA / 2.0 over USB (reference §1.12, §2).
+//! The Crazyradio link: a Crazyradio PA / 2.0 over USB (as documented publicly: the Crazyradio safelink and broadcast address, the Crazyradio USB protocol).
 //!
 //! Layers, bottom up:
 //! - [`usb`]: the [`UsbDevice`] trait (control and bulk transfers) and its real implementation
