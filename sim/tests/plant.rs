@@ -8,19 +8,8 @@ use swarmdeck_sim::constants::*;
 use swarmdeck_sim::motor::thrust_from_pwm_n;
 use swarmdeck_sim::{BoxObstacle, Draw, DroneSpawn, GroundTruth, PlantConfig, World, WorldConfig};
 
-fn world(config: WorldConfig, spawns: &[DroneSpawn]) -> World {
-    World::new(config, spawns).expect("valid config")
-}
-
-fn gt(w: &World, i: usize) -> GroundTruth {
-    w.ground_truth(i).expect("drone exists")
-}
-
-fn overrides(w: &mut World, pwm: [u16; 4]) {
-    for i in 0..w.drone_count() {
-        w.set_motor_override(i, Some(pwm)).expect("drone exists");
-    }
-}
+mod common;
+use common::{gt, overrides, world};
 
 fn in_range(v: f32, lo: f32, hi: f32) -> bool {
     v >= lo && v <= hi

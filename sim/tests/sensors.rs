@@ -7,23 +7,12 @@ use swarmdeck_firmware::math::Vec3;
 use swarmdeck_sim::constants::*;
 use swarmdeck_sim::motor::rotor_speed_rad_s;
 use swarmdeck_sim::{
-    DroneSpawn, GroundTruth, ImuConfig, LinkConfig, MocapConfig, MocapLink, World, WorldConfig,
+    DroneSpawn, ImuConfig, LinkConfig, MocapConfig, MocapLink, World, WorldConfig,
     hover_rotor_speed_rad_s,
 };
 
-fn world(config: WorldConfig, spawns: &[DroneSpawn]) -> World {
-    World::new(config, spawns).expect("valid config")
-}
-
-fn gt(w: &World, i: usize) -> GroundTruth {
-    w.ground_truth(i).expect("drone exists")
-}
-
-fn overrides(w: &mut World, pwm: [u16; 4]) {
-    for i in 0..w.drone_count() {
-        w.set_motor_override(i, Some(pwm)).expect("drone exists");
-    }
-}
+mod common;
+use common::{gt, overrides, world};
 
 fn grid(n: usize) -> Vec<DroneSpawn> {
     (0..n)

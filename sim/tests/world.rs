@@ -9,19 +9,8 @@ use swarmdeck_sim::{
     rest_height_m,
 };
 
-fn world(config: WorldConfig, spawns: &[DroneSpawn]) -> World {
-    World::new(config, spawns).expect("valid config")
-}
-
-fn gt(w: &World, i: usize) -> GroundTruth {
-    w.ground_truth(i).expect("drone exists")
-}
-
-fn overrides(w: &mut World, pwm: [u16; 4]) {
-    for i in 0..w.drone_count() {
-        w.set_motor_override(i, Some(pwm)).expect("drone exists");
-    }
-}
+mod common;
+use common::{gt, overrides, world};
 
 /// PWM at which one motor gives `thrust_n` at battery voltage `v`.
 fn pwm_for_thrust(thrust_n: f32, v: f32) -> u16 {
