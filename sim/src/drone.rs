@@ -9,6 +9,7 @@
 use crate::battery::Battery;
 use crate::config::{DroneSpawn, WorldConfig};
 use crate::constants::*;
+use crate::flight_computer::FlightComputerSlot;
 use crate::motor::{body_torque_arm_nm, lag_step, rotor_speed_rad_s, thrust_from_pwm_n};
 use crate::noise::{Ziggurat, normals6};
 use crate::sensors::{ImuState, MocapState, SensorEnv};
@@ -160,6 +161,8 @@ pub(crate) struct Drone {
     /// Mocap poses refused by the firmware's CRTP side (mocap over CRTP only).
     pub mocap_refused: u32,
     pub motor_override: Option<[u16; 4]>,
+    /// A second flight computer that flies this drone instead of its own firmware's output.
+    pub flight_computer: FlightComputerSlot,
     /// Every mocap frame of this drone is lost (a test hook: covered markers).
     pub mocap_occluded: bool,
     pub last_input: TickInput,
@@ -374,6 +377,7 @@ impl Drone {
             crtp: CrtpDrone::new(spawn.params, index as u8),
             mocap_refused: 0,
             motor_override: None,
+            flight_computer: FlightComputerSlot::default(),
             mocap_occluded: false,
             last_input: TickInput::default(),
             events: Vec::new(),
@@ -582,7 +586,11 @@ impl Drone {
         while let Some(e) = fw.pop_event() {
             self.events.push((step, e));
         }
-        self.pwm = self.motor_override.unwrap_or(out.pwm);
+        let flown = match self.flight_computer.get_mut() {
+            Some(fc) => fc.tick(&input, &out),
+            None => out,
+        };
+        self.pwm = self.motor_override.unwrap_or(flown.pwm);
         self.last_input = input;
         // The battery is updated at the tick rate (its voltage moves by mV over a tick), for the
         // whole coming tick, from the motor thrusts now: momentum-theory power `c·T^1.5` per motor.

@@ -70,6 +70,7 @@ mod broadphase;
 pub mod config;
 pub mod constants;
 mod drone;
+pub mod flight_computer;
 pub mod link_model;
 pub mod motor;
 mod noise;
@@ -84,4 +85,5 @@ pub use config::{
     BatteryConfig, BoxObstacle, ConfigError, Draw, DroneSpawn, EnvConfig, ImuConfig, LinkConfig,
     MassModel, MocapConfig, PlantConfig, WorldConfig, hover_rotor_speed_rad_s, rest_height_m,
 };
+pub use flight_computer::FlightComputer;
 pub use world::{CrtpReceiveError, GroundTruth, MocapLink, PlantTruth, Push, World};

@@ -13,6 +13,7 @@ use crate::constants::{
     DRONE_RADIUS_M, ROTOR_RADIUS_M,
 };
 use crate::drone::{Drone, Env, NO_ISLAND, PushProfile, StepPlan, pair_force, run_solo};
+use crate::flight_computer::FlightComputer;
 use rayon::prelude::*;
 use swarmdeck_firmware::crtp::{CrtpDrone, CrtpError};
 use swarmdeck_firmware::math::{Quat, Vec3};
@@ -309,13 +310,30 @@ impl World {
     }
 
     /// Forwards a command to drone `drone`'s firmware (`OutOfRange` for an unknown drone).
+    /// An attached [`FlightComputer`] is told of the command once the firmware accepted it.
     pub fn command(&mut self, drone: usize, command: Command) -> Result<(), CommandError> {
-        self.drones
+        let d = self.drones.get_mut(drone).ok_or(CommandError::OutOfRange)?;
+        d.crtp.firmware_mut().command(command)?;
+        if let Some(fc) = d.flight_computer.get_mut() {
+            fc.command(&command);
+        }
+        Ok(())
+    }
+
+    /// Attaches a second flight computer to drone `drone` (`None` detaches it): from the next
+    /// firmware tick on, its output drives the motors while the drone's own firmware keeps
+    /// running beside it as the reference ([`crate::flight_computer`]). Returns the one it
+    /// replaces.
+    pub fn set_flight_computer(
+        &mut self,
+        drone: usize,
+        computer: Option<Box<dyn FlightComputer>>,
+    ) -> Result<Option<Box<dyn FlightComputer>>, ConfigError> {
+        let d = self
+            .drones
             .get_mut(drone)
-            .ok_or(CommandError::OutOfRange)?
-            .crtp
-            .firmware_mut()
-            .command(command)
+            .ok_or(ConfigError::NoSuchDrone(drone))?;
+        Ok(d.flight_computer.replace(computer))
     }
 
     /// Drone `i`'s firmware.
@@ -364,12 +382,15 @@ impl World {
     /// as if it arrived by radio now. Malformed or refused → an error, and nothing changes on
     /// the drone (some refusals still queue the answer a Crazyflie sends).
     pub fn crtp_receive(&mut self, drone: usize, bytes: &[u8]) -> Result<(), CrtpReceiveError> {
-        self.drones
+        let d = self
+            .drones
             .get_mut(drone)
-            .ok_or(CrtpReceiveError::NoSuchDrone(drone))?
-            .crtp
-            .receive(bytes)
-            .map_err(CrtpReceiveError::Refused)
+            .ok_or(CrtpReceiveError::NoSuchDrone(drone))?;
+        d.crtp.receive(bytes).map_err(CrtpReceiveError::Refused)?;
+        if let Some(fc) = d.flight_computer.get_mut() {
+            fc.crtp_receive(bytes);
+        }
+        Ok(())
     }
 
     /// The next downlink CRTP packet drone `drone` has queued (replies, log data, console

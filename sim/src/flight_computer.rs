@@ -1,0 +1,79 @@
+//! A second flight computer in the loop: something outside the simulator's own firmware build
+//! that flies a simulated drone, such as the same firmware on an emulated STM32F405
+//! (processor-in-the-loop) or the firmware reached through the C ABI of the stock Crazyflie
+//! firmware's app layer.
+//!
+//! The simulator's own [`Firmware`](swarmdeck_firmware::Firmware) keeps running beside it as
+//! the reference: it gets the same inputs, and its output is handed to the flight computer with
+//! each tick so that a runner can compare the two tick by tick. The motors are driven by what the
+//! flight computer returns (unless a motor override is set, which wins over both).
+
+use swarmdeck_firmware::{Command, MotorOutput, TickInput};
+
+/// A flight computer attached to one simulated drone ([`World::set_flight_computer`](crate::World::set_flight_computer)).
+///
+/// Calls arrive in simulation order: the commands and CRTP packets the drone receives between
+/// two ticks, then the tick. Errors of the flight computer (a dead emulator, a broken pipe) are
+/// its own to record: the simulation goes on with whatever [`tick`](Self::tick) returns.
+pub trait FlightComputer: Send {
+    /// A command that the drone's own firmware accepted through
+    /// [`World::command`](crate::World::command) (refused commands are not forwarded).
+    fn command(&mut self, command: &Command);
+
+    /// One uplink CRTP packet (header byte and payload) that the drone's own CRTP side accepted
+    /// through [`World::crtp_receive`](crate::World::crtp_receive). Mocap poses the simulator
+    /// sends itself are not forwarded here: they arrive decoded in each tick's
+    /// [`TickInput::pose`].
+    fn crtp_receive(&mut self, bytes: &[u8]);
+
+    /// One 500 Hz firmware tick: `input` is exactly what the simulator's own firmware got,
+    /// `reference` what it answered. Returns the motor output to fly with.
+    fn tick(&mut self, input: &TickInput, reference: &MotorOutput) -> MotorOutput;
+}
+
+/// The slot a drone keeps its flight computer in. It is only ever used through `&mut` (the
+/// mutex is never locked; it makes the drone shareable between the world's threads while the
+/// trait asks only for `Send`). `Debug` says only whether one is attached, and a cloned drone
+/// has none (a flight computer is a process or a handle, not state to copy).
+#[derive(Default)]
+pub(crate) struct FlightComputerSlot(std::sync::Mutex<Option<Box<dyn FlightComputer>>>);
+
+impl FlightComputerSlot {
+    /// The attached flight computer, if any.
+    pub(crate) fn get_mut(&mut self) -> Option<&mut Box<dyn FlightComputer>> {
+        self.0
+            .get_mut()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .as_mut()
+    }
+
+    /// Attaches `computer` (or detaches with `None`), returning the one it replaces.
+    pub(crate) fn replace(
+        &mut self,
+        computer: Option<Box<dyn FlightComputer>>,
+    ) -> Option<Box<dyn FlightComputer>> {
+        core::mem::replace(
+            self.0
+                .get_mut()
+                .unwrap_or_else(std::sync::PoisonError::into_inner),
+            computer,
+        )
+    }
+}
+
+impl Clone for FlightComputerSlot {
+    fn clone(&self) -> Self {
+        Self::default()
+    }
+}
+
+impl core::fmt::Debug for FlightComputerSlot {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let attached = self.0.try_lock().map(|slot| slot.is_some()).unwrap_or(true);
+        f.write_str(if attached {
+            "FlightComputer(attached)"
+        } else {
+            "FlightComputer(none)"
+        })
+    }
+}
