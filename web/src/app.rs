@@ -5,62 +5,25 @@ use std::cell::RefCell;
 use std::collections::{BTreeMap, BTreeSet};
 use std::rc::Rc;
 
-use swarmdeck_protocol::console::{ClientMessage, Command, FlightStatus, ReplayControl, Severity};
+use swarmdeck_protocol::console::{ClientMessage, Command, ReplayControl, Severity};
 use wasm_bindgen::JsCast as _;
 use wasm_bindgen::prelude::*;
 
 use crate::camera::{self, OrbitCamera};
-use crate::geometry::{Instances, Lines};
+use crate::gesture::{Effect, Gestures, Press};
 use crate::input::{self, Action, Demand, EdgeDetector, GamepadMapping, ManualPacer, PadSnapshot};
 use crate::math;
-use crate::mission::{self, WaypointList};
+use crate::mission::{self, ClickIntent, WaypointList};
 use crate::render::{Batch, Renderer};
+use crate::scene::{Layers, Lod, Scene};
 use crate::state::{self, Backoff, ConsoleState, Reaction, Selection};
 use crate::synthetic;
+use crate::ui_action::{self, UiAction};
 
 /// Drone pick radius [m] (the drawn drone is about 0.15 m across).
 const PICK_RADIUS_M: f32 = 0.14;
 /// Waypoint marker pick radius [m].
 const WAYPOINT_PICK_RADIUS_M: f32 = 0.1;
-/// Drawn drone scale (a Crazyflie is small: drawn larger to be seen and clicked).
-const DRONE_SCALE: f32 = 1.8;
-/// Force arrow length per newton [m/N].
-const FORCE_ARROW_M_PER_N: f32 = 5.0;
-/// Force magnitude drawn full red [N].
-const FORCE_FULL_SCALE_N: f32 = 0.1;
-/// Drag distance below which a press is a click [CSS px].
-const CLICK_SLOP_PX: f32 = 5.0;
-/// How much detail each drone gets, by swarm size. On a software rasteriser the cost is per
-/// primitive, so big swarms (a few pixels per drone at the distance they are seen from) get
-/// fewer.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Lod {
-    /// Up to 200 drones: the full mesh, setpoint markers, arrows, full trails.
-    Full,
-    /// Up to 500: the simpler mesh and 12-point trails.
-    Low,
-    /// Above: flat diamonds, force arrows without their (sub-pixel) heads, 6-point trails,
-    /// setpoint markers only on selected drones (every drone keeps its setpoint line).
-    Far,
-}
-
-impl Lod {
-    fn of(drones: usize) -> Self {
-        match drones {
-            0..=200 => Self::Full,
-            201..=500 => Self::Low,
-            _ => Self::Far,
-        }
-    }
-
-    fn trail_points(self) -> usize {
-        match self {
-            Self::Full => state::TRAIL_POINTS,
-            Self::Low => 12,
-            Self::Far => 6,
-        }
-    }
-}
 /// Rows shown at most in the drone table.
 const MAX_TABLE_ROWS: usize = 100;
 /// localStorage key of the gamepad mapping.
@@ -197,38 +160,6 @@ fn listen<E: JsCast + 'static>(
     closure.forget();
 }
 
-/// What a pointer press is doing.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Drag {
-    None,
-    /// Pressed, not moved far yet: a click if released now.
-    Pending {
-        start: [f32; 2],
-        last: [f32; 2],
-        shift: bool,
-        alt: bool,
-        ctrl: bool,
-    },
-    Orbit {
-        last: [f32; 2],
-    },
-    Pan {
-        last: [f32; 2],
-    },
-    Box {
-        start: [f32; 2],
-        now: [f32; 2],
-        add: bool,
-    },
-    Waypoint {
-        index: usize,
-    },
-    Pinch {
-        distance: f32,
-        mid: [f32; 2],
-    },
-}
-
 /// Frame timing in bench mode.
 #[derive(Default)]
 struct BenchStats {
@@ -270,13 +201,8 @@ struct App {
     frames_drawn: u64,
     show_forces: bool,
     show_trails: bool,
-    drag: Drag,
-    pointers: BTreeMap<i32, [f32; 2]>,
-    lines: Lines,
-    drone_instances: Instances,
-    cube_instances: Instances,
-    marker_instances: Instances,
-    glow_instances: Instances,
+    gestures: Gestures,
+    scene: Scene,
     last_panel_s: f64,
     last_plot_s: f64,
     roster_drawn: Vec<u32>,
@@ -477,226 +403,147 @@ impl App {
             .unzip()
     }
 
-    fn click(&mut self, p: [f32; 2], shift: bool, alt: bool) {
+    fn click(&mut self, p: [f32; 2], shift: bool, waypoint: bool) {
         let (w, h) = self.viewport();
         let ray = self.camera.ray(p[0], p[1], w, h);
         let (ids, positions) = self.drone_list();
-        if !alt && let Some(i) = camera::pick_nearest(&ray, &positions, PICK_RADIUS_M) {
-            let id = ids[i];
-            if shift {
-                self.selection.toggle(id);
-            } else {
-                self.selection.click(id);
-            }
-            return;
-        }
-        let Some(floor) = camera::hit_plane_z(&ray, 0.0) else {
-            return;
-        };
+        let picked = camera::pick_nearest(&ray, &positions, PICK_RADIUS_M).map(|i| ids[i]);
+        let intent = mission::click_intent(
+            picked,
+            camera::hit_plane_z(&ray, 0.0),
+            shift,
+            waypoint,
+            self.state.centroid_m(self.selection.ids()),
+            self.height_m(),
+        );
         let geofence = self.state.scene.as_ref().map(|s| s.geofence);
-        // Shift-click on the floor (no drone under it) or alt-click anywhere: a waypoint.
-        if alt || shift {
-            let z = self.height_m().unwrap_or(1.0);
-            match self
-                .waypoints
-                .push([floor[0], floor[1], z], geofence.as_ref())
-            {
-                Ok(()) => self.waypoints_changed = true,
-                Err(e) => self.show_message(&format!("waypoint refused: {e}"), Severity::Error),
+        match intent {
+            ClickIntent::Nothing => {}
+            ClickIntent::Pick { id, toggle: true } => self.selection.toggle(id),
+            ClickIntent::Pick { id, toggle: false } => self.selection.click(id),
+            ClickIntent::AddWaypoint(point) => {
+                match self.waypoints.push(point, geofence.as_ref()) {
+                    Ok(()) => self.waypoints_changed = true,
+                    Err(e) => {
+                        self.show_message(&format!("waypoint refused: {e}"), Severity::Error);
+                    }
+                }
             }
-            return;
+            ClickIntent::GoTo(target) => {
+                let Some(sel) = self.selected_or_warn() else {
+                    return;
+                };
+                if let Err(e) = mission::check_point(target, geofence.as_ref()) {
+                    self.show_message(&format!("go-to refused: {e}"), Severity::Error);
+                    return;
+                }
+                self.command(
+                    Some(sel),
+                    Command::Goto {
+                        position_m: target,
+                        yaw_rad: None,
+                        speed_m_s: None,
+                    },
+                );
+                self.state.flashes.retain(|f| f.drone != u32::MAX);
+                set_attr(
+                    "view",
+                    "data-last-goto",
+                    &format!("{:.3},{:.3},{:.3}", target[0], target[1], target[2]),
+                );
+            }
         }
-        let Some(sel) = self.selected_or_warn() else {
-            return;
-        };
-        let centroid = self.state.centroid_m(self.selection.ids());
-        let z = match centroid {
-            Some(c) if c[2] > 0.15 => c[2],
-            _ => self.height_m().unwrap_or(1.0),
-        };
-        let target = [floor[0], floor[1], z];
-        if let Err(e) = mission::check_point(target, geofence.as_ref()) {
-            self.show_message(&format!("go-to refused: {e}"), Severity::Error);
-            return;
-        }
-        self.command(
-            Some(sel),
-            Command::Goto {
-                position_m: target,
-                yaw_rad: None,
-                speed_m_s: None,
-            },
-        );
-        self.state.flashes.retain(|f| f.drone != u32::MAX);
-        set_attr(
-            "view",
-            "data-last-goto",
-            &format!("{:.3},{:.3},{:.3}", target[0], target[1], target[2]),
-        );
     }
 
     fn pointer_down(&mut self, e: &web_sys::PointerEvent) {
         let p = [e.offset_x() as f32, e.offset_y() as f32];
-        self.pointers.insert(e.pointer_id(), p);
         let _ = self.canvas.set_pointer_capture(e.pointer_id());
         let _ = self.canvas.focus();
-        if self.pointers.len() == 2 {
-            let pts: Vec<[f32; 2]> = self.pointers.values().copied().collect();
-            self.drag = Drag::Pinch {
-                distance: dist2(pts[0], pts[1]),
-                mid: mid2(pts[0], pts[1]),
-            };
-            return;
-        }
-        if self.pointers.len() > 2 {
-            return;
-        }
-        if e.button() == 2 || e.button() == 1 || (e.shift_key() && e.ctrl_key()) {
-            self.drag = Drag::Pan { last: p };
-            return;
-        }
-        // A waypoint marker under the cursor starts a move.
+        // A waypoint marker under the cursor starts a move (the machine decides whether the
+        // press can be one).
         let (w, h) = self.viewport();
         let ray = self.camera.ray(p[0], p[1], w, h);
-        if let Some(i) =
-            camera::pick_nearest(&ray, self.waypoints.points_m(), WAYPOINT_PICK_RADIUS_M)
-        {
-            self.drag = Drag::Waypoint { index: i };
-            return;
-        }
-        self.drag = Drag::Pending {
-            start: p,
-            last: p,
+        let on_waypoint =
+            camera::pick_nearest(&ray, self.waypoints.points_m(), WAYPOINT_PICK_RADIUS_M);
+        let effects = self.gestures.down(Press {
+            pointer: e.pointer_id(),
+            at_px: p,
+            button: e.button(),
             shift: e.shift_key(),
             alt: e.alt_key(),
             ctrl: e.ctrl_key() || e.meta_key(),
-        };
+            on_waypoint,
+        });
+        self.apply_gestures(effects);
     }
 
     fn pointer_move(&mut self, e: &web_sys::PointerEvent) {
         let p = [e.offset_x() as f32, e.offset_y() as f32];
-        if let Some(slot) = self.pointers.get_mut(&e.pointer_id()) {
-            *slot = p;
-        } else {
-            return;
-        }
-        let (w, h) = self.viewport();
-        match self.drag {
-            Drag::Pending {
-                start,
-                last: _,
-                shift,
-                alt,
-                ctrl,
-            } => {
-                if dist2(start, p) > CLICK_SLOP_PX {
-                    self.drag = if ctrl {
-                        Drag::Box {
-                            start,
-                            now: p,
-                            add: shift,
-                        }
-                    } else if shift {
-                        Drag::Pan { last: start }
-                    } else {
-                        Drag::Orbit { last: start }
-                    };
-                    let _ = alt;
-                    self.pointer_move(e);
-                } else {
-                    self.drag = Drag::Pending {
-                        start,
-                        last: p,
-                        shift,
-                        alt,
-                        ctrl,
-                    };
-                }
-            }
-            Drag::Orbit { last } => {
-                self.camera.orbit(p[0] - last[0], p[1] - last[1]);
-                self.drag = Drag::Orbit { last: p };
-            }
-            Drag::Pan { last } => {
-                self.camera.pan(p[0] - last[0], p[1] - last[1], h);
-                self.drag = Drag::Pan { last: p };
-            }
-            Drag::Box { start, add, .. } => {
-                self.drag = Drag::Box { start, now: p, add };
-                if let Some(b) = el("selbox") {
-                    let style = format!(
-                        "display:block;left:{}px;top:{}px;width:{}px;height:{}px",
-                        start[0].min(p[0]),
-                        start[1].min(p[1]),
-                        (start[0] - p[0]).abs(),
-                        (start[1] - p[1]).abs()
-                    );
-                    let _ = b.set_attribute("style", &style);
-                }
-            }
-            Drag::Waypoint { index } => {
-                let Some(z) = self.waypoints.points_m().get(index).map(|p| p[2]) else {
-                    return;
-                };
-                let ray = self.camera.ray(p[0], p[1], w, h);
-                if let Some(hit) = camera::hit_plane_z(&ray, z) {
-                    let geofence = self.state.scene.as_ref().map(|s| s.geofence);
-                    if self
-                        .waypoints
-                        .move_to(index, hit, geofence.as_ref())
-                        .is_ok()
-                    {
-                        self.waypoints_changed = true;
-                    }
-                }
-            }
-            Drag::Pinch { distance, mid } => {
-                let pts: Vec<[f32; 2]> = self.pointers.values().copied().collect();
-                if pts.len() == 2 {
-                    let d = dist2(pts[0], pts[1]);
-                    let m = mid2(pts[0], pts[1]);
-                    if d > 1.0 {
-                        self.camera.zoom(distance / d);
-                    }
-                    self.camera.pan(m[0] - mid[0], m[1] - mid[1], h);
-                    self.drag = Drag::Pinch {
-                        distance: d,
-                        mid: m,
-                    };
-                }
-            }
-            Drag::None => {}
-        }
+        let effects = self.gestures.moved(e.pointer_id(), p);
+        self.apply_gestures(effects);
     }
 
     fn pointer_up(&mut self, e: &web_sys::PointerEvent) {
-        self.pointers.remove(&e.pointer_id());
-        let drag = std::mem::replace(&mut self.drag, Drag::None);
-        match drag {
-            Drag::Pending {
-                start,
-                shift,
-                alt,
-                ctrl,
-                ..
-            } => self.click(start, shift, alt || (ctrl && !shift)),
-            Drag::Box { start, now, add } => {
-                if let Some(b) = el("selbox") {
-                    let _ = b.set_attribute("style", "display:none");
+        let effects = self.gestures.up(e.pointer_id());
+        self.apply_gestures(effects);
+    }
+
+    /// Carries out what the gesture machine asks for.
+    fn apply_gestures(&mut self, effects: Vec<Effect>) {
+        let (w, h) = self.viewport();
+        for effect in effects {
+            match effect {
+                Effect::Orbit { dx_px, dy_px } => self.camera.orbit(dx_px, dy_px),
+                Effect::Pan { dx_px, dy_px } => self.camera.pan(dx_px, dy_px, h),
+                Effect::Zoom { factor } => self.camera.zoom(factor),
+                Effect::ShowBox { start_px, now_px } => {
+                    if let Some(b) = el("selbox") {
+                        let style = format!(
+                            "display:block;left:{}px;top:{}px;width:{}px;height:{}px",
+                            start_px[0].min(now_px[0]),
+                            start_px[1].min(now_px[1]),
+                            (start_px[0] - now_px[0]).abs(),
+                            (start_px[1] - now_px[1]).abs()
+                        );
+                        let _ = b.set_attribute("style", &style);
+                    }
                 }
-                let (w, h) = self.viewport();
-                let (ids, positions) = self.drone_list();
-                let inside = camera::select_in_rect(&self.camera, &positions, start, now, w, h);
-                self.selection
-                    .set_many(inside.into_iter().map(|i| ids[i]), add);
-            }
-            Drag::Pinch { .. } if !self.pointers.is_empty() => {
-                // One finger left: keep orbiting from where it is.
-                if let Some(p) = self.pointers.values().next().copied() {
-                    self.drag = Drag::Orbit { last: p };
+                Effect::SelectInBox {
+                    start_px,
+                    end_px,
+                    add,
+                } => {
+                    if let Some(b) = el("selbox") {
+                        let _ = b.set_attribute("style", "display:none");
+                    }
+                    let (ids, positions) = self.drone_list();
+                    let inside =
+                        camera::select_in_rect(&self.camera, &positions, start_px, end_px, w, h);
+                    self.selection
+                        .set_many(inside.into_iter().map(|i| ids[i]), add);
+                }
+                Effect::Click {
+                    at_px,
+                    shift,
+                    waypoint,
+                } => self.click(at_px, shift, waypoint),
+                Effect::MoveWaypoint { index, to_px } => {
+                    let Some(z) = self.waypoints.points_m().get(index).map(|p| p[2]) else {
+                        continue;
+                    };
+                    let ray = self.camera.ray(to_px[0], to_px[1], w, h);
+                    if let Some(hit) = camera::hit_plane_z(&ray, z) {
+                        let geofence = self.state.scene.as_ref().map(|s| s.geofence);
+                        if self
+                            .waypoints
+                            .move_to(index, hit, geofence.as_ref())
+                            .is_ok()
+                        {
+                            self.waypoints_changed = true;
+                        }
+                    }
                 }
             }
-            _ => {}
         }
     }
 
@@ -836,137 +683,13 @@ impl App {
     }
 
     fn build_scene(&mut self, now: f64) {
-        self.lines.clear();
-        self.drone_instances.clear();
-        self.cube_instances.clear();
-        self.marker_instances.clear();
-        self.glow_instances.clear();
-        let half = self
-            .state
-            .scene
-            .as_ref()
-            .map(|s| {
-                s.geofence.min_m[..2]
-                    .iter()
-                    .chain(&s.geofence.max_m[..2])
-                    .fold(0.0f32, |a, v| a.max(v.abs()))
-            })
-            .unwrap_or(3.0);
-        self.lines.floor_grid((half + 1.0).ceil(), 0.5);
-        if let Some(scene) = &self.state.scene {
-            self.lines.box_edges(
-                scene.geofence.min_m,
-                scene.geofence.max_m,
-                [0.2, 0.8, 0.9, 0.8],
-            );
-            for o in &scene.obstacles {
-                let centre = math::scale(math::add(o.min_m, o.max_m), 0.5);
-                let size = math::sub(o.max_m, o.min_m);
-                self.cube_instances.push(
-                    centre,
-                    [1.0, 0.0, 0.0, 0.0],
-                    size,
-                    [0.75, 0.45, 0.2, 1.0],
-                );
-                self.lines
-                    .box_edges(o.min_m, o.max_m, [1.0, 0.7, 0.35, 1.0]);
-            }
-        }
-        let lod = Lod::of(self.state.drones.len());
-        let far = lod == Lod::Far;
-        let trail_points = lod.trail_points();
-        for d in self.state.drones.values() {
-            let selected = self.selection.contains(d.id);
-            let colour = match d.status {
-                FlightStatus::EmergencyStop => [0.95, 0.2, 0.2, 1.0],
-                FlightStatus::Unreachable | FlightStatus::FailsafeDescent => [0.6, 0.3, 0.6, 1.0],
-                FlightStatus::CollisionReaction => [1.0, 0.5, 0.1, 1.0],
-                FlightStatus::Idle | FlightStatus::Landed => [0.6, 0.62, 0.66, 1.0],
-                _ => [0.55, 0.75, 1.0, 1.0],
-            };
-            let colour = if selected {
-                [1.0, 0.85, 0.2, 1.0]
-            } else {
-                colour
-            };
-            self.drone_instances
-                .push(d.position_m, d.attitude_wxyz, [DRONE_SCALE; 3], colour);
-            if selected {
-                self.glow_instances.push(
-                    d.position_m,
-                    [1.0, 0.0, 0.0, 0.0],
-                    [0.12, 0.12, 0.05],
-                    [1.0, 0.85, 0.2, 0.25],
-                );
-            }
-            let airborne = !matches!(d.status, FlightStatus::Idle | FlightStatus::Landed);
-            if airborne {
-                if !far || selected {
-                    self.marker_instances.push(
-                        d.setpoint_m,
-                        [1.0, 0.0, 0.0, 0.0],
-                        [0.02; 3],
-                        [0.3, 1.0, 0.6, 1.0],
-                    );
-                }
-                self.lines
-                    .segment(d.position_m, d.setpoint_m, [0.3, 1.0, 0.6, 0.6]);
-            }
-            if self.show_forces {
-                let f = d.force_n;
-                let colour = state::force_colour(math::length(f), FORCE_FULL_SCALE_N);
-                let vector_m = math::scale(f, FORCE_ARROW_M_PER_N);
-                if far {
-                    self.lines
-                        .segment(d.position_m, math::add(d.position_m, vector_m), colour);
-                } else {
-                    self.lines.arrow(d.position_m, vector_m, colour);
-                }
-            }
-            if self.show_trails
-                && let Some(trail) = self.state.trails.get(&d.id)
-            {
-                let skip = trail.len().saturating_sub(trail_points);
-                self.lines.fading_polyline(
-                    trail.iter().skip(skip),
-                    [colour[0], colour[1], colour[2], 0.7],
-                );
-            }
-        }
-        // Waypoint path: from the selection's centroid through the points.
-        let wps = self.waypoints.points_m();
-        if !wps.is_empty() {
-            let magenta = [1.0, 0.35, 0.9, 1.0];
-            if let Some(c) = self.state.centroid_m(self.selection.ids()) {
-                self.lines.segment(c, wps[0], [1.0, 0.35, 0.9, 0.4]);
-            }
-            for pair in wps.windows(2) {
-                self.lines.segment(pair[0], pair[1], magenta);
-            }
-            for p in wps {
-                self.marker_instances
-                    .push(*p, [1.0, 0.0, 0.0, 0.0], [0.04; 3], magenta);
-                self.lines
-                    .segment(*p, [p[0], p[1], 0.0], [1.0, 0.35, 0.9, 0.3]);
-            }
-        }
         self.state.expire_flashes(now);
-        for f in &self.state.flashes {
-            if let Some(d) = self.state.drones.get(&f.drone) {
-                let k = f.progress(now);
-                let r = 0.08 + 0.35 * k;
-                let rgb = match f.kind {
-                    swarmdeck_protocol::console::EventKind::Landed => [0.3, 1.0, 0.5],
-                    _ => [1.0, 0.25, 0.2],
-                };
-                self.glow_instances.push(
-                    d.position_m,
-                    [1.0, 0.0, 0.0, 0.0],
-                    [r; 3],
-                    [rgb[0], rgb[1], rgb[2], 0.6 * (1.0 - k)],
-                );
-            }
-        }
+        let layers = Layers {
+            forces: self.show_forces,
+            trails: self.show_trails,
+        };
+        self.scene
+            .build(&self.state, &self.selection, &self.waypoints, layers, now);
     }
 
     fn frame(&mut self, now: f64) {
@@ -991,7 +714,7 @@ impl App {
         self.build_scene(now);
         let view_proj = self.camera.view_proj(w / h);
         let meshes = &self.renderer.meshes;
-        let drone = match Lod::of(self.state.drones.len()) {
+        let drone = match self.scene.lod {
             Lod::Full => meshes.drone,
             Lod::Low => meshes.drone_low,
             Lod::Far => meshes.drone_far,
@@ -1000,26 +723,26 @@ impl App {
         let batches = [
             Batch {
                 mesh: cube,
-                instances: &self.cube_instances,
+                instances: &self.scene.cubes,
                 blended: false,
             },
             Batch {
                 mesh: drone,
-                instances: &self.drone_instances,
+                instances: &self.scene.drones,
                 blended: false,
             },
             Batch {
                 mesh: marker,
-                instances: &self.marker_instances,
+                instances: &self.scene.markers,
                 blended: false,
             },
             Batch {
                 mesh: marker,
-                instances: &self.glow_instances,
+                instances: &self.scene.glows,
                 blended: true,
             },
         ];
-        self.renderer.draw(&view_proj, &self.lines, &batches);
+        self.renderer.draw(&view_proj, &self.scene.lines, &batches);
         self.frames_drawn += 1;
         if self.frames_drawn == 1 {
             set_attr("view", "data-ready", "true");
@@ -1125,8 +848,9 @@ impl App {
                     .get(id)
                     .map(|d| state::escape_html(&d.name))
                     .unwrap_or_default();
+                let select = ui_action::SELECT;
                 html.push_str(&format!(
-                    r#"<tr id="drone-{id}" data-id="{id}"><td><button type="button" class="pick" data-action="select" data-id="{id}" aria-pressed="false" aria-label="select {name}">{name}</button></td><td class="st"></td><td class="num bat"></td><td class="num cur"></td><td class="num lq"></td><td class="num f"></td></tr>"#
+                    r#"<tr id="drone-{id}" data-id="{id}"><td><button type="button" class="pick" data-action="{select}" data-id="{id}" aria-pressed="false" aria-label="select {name}">{name}</button></td><td class="st"></td><td class="num bat"></td><td class="num cur"></td><td class="num lq"></td><td class="num f"></td></tr>"#
                 ));
             }
             let more = self.state.drones.len().saturating_sub(ids.len());
@@ -1219,12 +943,13 @@ impl App {
         let mut html = String::new();
         for (i, p) in self.waypoints.points_m().iter().enumerate() {
             html.push_str(&format!(
-                r#"<li data-index="{i}"><span>{}. ({:.2}, {:.2}, {:.2}) m</span> <button type="button" data-action="wp-delete" data-index="{i}" aria-label="delete waypoint {}">✕</button></li>"#,
+                r#"<li data-index="{i}"><span>{}. ({:.2}, {:.2}, {:.2}) m</span> <button type="button" data-action="{delete}" data-index="{i}" aria-label="delete waypoint {}">✕</button></li>"#,
                 i + 1,
                 p[0],
                 p[1],
                 p[2],
-                i + 1
+                i + 1,
+                delete = ui_action::WAYPOINT_DELETE,
             ));
         }
         list.set_inner_html(&html);
@@ -1373,14 +1098,10 @@ impl App {
         }
     }
 
-    fn on_click_action(&mut self, action: &str, target: &web_sys::Element, shift: bool) {
-        let id: Option<u32> = target.get_attribute("data-id").and_then(|s| s.parse().ok());
-        let index: Option<usize> = target
-            .get_attribute("data-index")
-            .and_then(|s| s.parse().ok());
+    fn on_click_action(&mut self, action: UiAction, shift: bool) {
         match action {
-            "estop" => self.emergency_stop_all(),
-            "takeoff-all" => {
+            UiAction::EmergencyStop => self.emergency_stop_all(),
+            UiAction::TakeoffAll => {
                 self.command(
                     None,
                     Command::Takeoff {
@@ -1388,33 +1109,31 @@ impl App {
                     },
                 );
             }
-            "land-all" => {
+            UiAction::LandAll => {
                 self.command(None, Command::Land {});
             }
-            "hover-all" => {
+            UiAction::HoverAll => {
                 self.command(None, Command::Hover {});
             }
-            "reset-all" => {
+            UiAction::ResetAll => {
                 self.command(None, Command::Reset {});
             }
-            "takeoff-sel" => self.do_action(Action::Takeoff),
-            "land-sel" => self.do_action(Action::Land),
-            "hover-sel" => {
+            UiAction::TakeoffSelected => self.do_action(Action::Takeoff),
+            UiAction::LandSelected => self.do_action(Action::Land),
+            UiAction::HoverSelected => {
                 if let Some(sel) = self.selected_or_warn() {
                     self.command(Some(sel), Command::Hover {});
                 }
             }
-            "select" => {
-                if let Some(id) = id {
-                    if shift {
-                        self.selection.toggle(id);
-                    } else {
-                        self.selection.click(id);
-                    }
+            UiAction::Select { id } => {
+                if shift {
+                    self.selection.toggle(id);
+                } else {
+                    self.selection.click(id);
                 }
             }
-            "clear-selection" => self.selection.clear(),
-            "set-height" => {
+            UiAction::ClearSelection => self.selection.clear(),
+            UiAction::SetHeight => {
                 let (Some(sel), Some(z)) = (self.selected_or_warn(), self.height_m()) else {
                     return;
                 };
@@ -1437,18 +1156,16 @@ impl App {
                     Err(e) => self.show_message(&format!("height refused: {e}"), Severity::Error),
                 }
             }
-            "wp-delete" => {
-                if let Some(i) = index
-                    && self.waypoints.remove(i).is_ok()
-                {
+            UiAction::WaypointDelete { index } => {
+                if self.waypoints.remove(index).is_ok() {
                     self.waypoints_changed = true;
                 }
             }
-            "wp-clear" => {
+            UiAction::WaypointClear => {
                 self.waypoints.clear();
                 self.waypoints_changed = true;
             }
-            "wp-send" => {
+            UiAction::WaypointSend => {
                 let geofence = self.state.scene.as_ref().map(|s| s.geofence);
                 match self.waypoints.to_command(geofence.as_ref()) {
                     Ok(Some(cmd)) => {
@@ -1463,7 +1180,7 @@ impl App {
                     Err(e) => self.show_message(&format!("mission refused: {e}"), Severity::Error),
                 }
             }
-            "replay-toggle" => {
+            UiAction::ReplayToggle => {
                 let paused = self.state.replay.as_ref().is_some_and(|r| r.paused);
                 let control = if paused {
                     ReplayControl::Play {}
@@ -1472,13 +1189,12 @@ impl App {
                 };
                 self.replay(control);
             }
-            "settings-save" => self.save_mapping(),
-            "settings-reset" => {
+            UiAction::SettingsSave => self.save_mapping(),
+            UiAction::SettingsReset => {
                 self.mapping = GamepadMapping::default();
                 self.fill_mapping_form();
                 self.save_mapping();
             }
-            _ => {}
         }
     }
 
@@ -1547,14 +1263,6 @@ impl App {
     }
 }
 
-fn dist2(a: [f32; 2], b: [f32; 2]) -> f32 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
-}
-
-fn mid2(a: [f32; 2], b: [f32; 2]) -> [f32; 2] {
-    [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0]
-}
-
 fn install_handlers(canvas: &web_sys::HtmlCanvasElement) {
     let target: &web_sys::EventTarget = canvas.as_ref();
     listen::<web_sys::PointerEvent>(target, "pointerdown", false, |e| {
@@ -1597,7 +1305,16 @@ fn install_handlers(canvas: &web_sys::HtmlCanvasElement) {
         let Some(action) = target.get_attribute("data-action") else {
             return;
         };
-        with_app(|app| app.on_click_action(&action, &target, e.shift_key()));
+        let id = target.get_attribute("data-id");
+        let index = target.get_attribute("data-index");
+        match UiAction::parse(&action, id.as_deref(), index.as_deref()) {
+            Ok(action) => {
+                with_app(|app| app.on_click_action(action, e.shift_key()));
+            }
+            Err(err) => {
+                with_app(|app| app.show_message(&err.to_string(), Severity::Error));
+            }
+        }
     });
     if let Some(forces) = el("show-forces") {
         listen::<web_sys::Event>(&forces, "change", false, |e| {
@@ -1709,13 +1426,8 @@ async fn run() -> Result<(), String> {
         frames_drawn: 0,
         show_forces,
         show_trails,
-        drag: Drag::None,
-        pointers: BTreeMap::new(),
-        lines: Lines::default(),
-        drone_instances: Instances::default(),
-        cube_instances: Instances::default(),
-        marker_instances: Instances::default(),
-        glow_instances: Instances::default(),
+        gestures: Gestures::default(),
+        scene: Scene::default(),
         last_panel_s: 0.0,
         last_plot_s: 0.0,
         roster_drawn: Vec::new(),

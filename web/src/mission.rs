@@ -1,5 +1,6 @@
 //! The waypoint list being edited: add, move, delete, checked against the geofence before
-//! anything is sent, and turned into a `waypoints` command.
+//! anything is sent, and turned into a `waypoints` command; and what a click in the 3D view
+//! means ([`click_intent`]).
 
 use swarmdeck_protocol::console::{Aabb, Command, MAX_WAYPOINTS};
 
@@ -112,6 +113,62 @@ impl WaypointList {
     }
 }
 
+/// Height a click flies to or places a waypoint at when the height field is empty [m].
+pub const DEFAULT_CLICK_HEIGHT_M: f32 = 1.0;
+/// A selection whose centroid is below this is on the ground: a click sends it to the height
+/// field's value instead of its own height [m].
+pub const GROUNDED_BELOW_M: f32 = 0.15;
+
+/// What a click (a press that did not move) in the 3D view asks for.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ClickIntent {
+    /// Select the drone (toggle it in or out of the selection with shift).
+    Pick {
+        /// The drone under the cursor.
+        id: u32,
+        /// Shift held: toggle instead of replace.
+        toggle: bool,
+    },
+    /// Add a waypoint here [m].
+    AddWaypoint([f32; 3]),
+    /// Fly the selection here [m].
+    GoTo([f32; 3]),
+    /// Nothing (the click missed the floor).
+    Nothing,
+}
+
+/// The meaning of a click: `picked` is the drone under the cursor (if any), `floor_m` where the
+/// cursor's ray meets the floor, `waypoint` whether the click places a waypoint (alt, or ctrl
+/// without shift), `centroid_m` the selection's centroid and `height_m` the height field.
+///
+/// A drone under the cursor is picked unless the click places a waypoint; on the floor, a
+/// shift or waypoint click adds a waypoint at the height field's value, and a plain click
+/// sends the selection there at its own height (or the field's, when it is on the ground).
+pub fn click_intent(
+    picked: Option<u32>,
+    floor_m: Option<[f32; 3]>,
+    shift: bool,
+    waypoint: bool,
+    centroid_m: Option<[f32; 3]>,
+    height_m: Option<f32>,
+) -> ClickIntent {
+    if !waypoint && let Some(id) = picked {
+        return ClickIntent::Pick { id, toggle: shift };
+    }
+    let Some(floor) = floor_m else {
+        return ClickIntent::Nothing;
+    };
+    let field = height_m.unwrap_or(DEFAULT_CLICK_HEIGHT_M);
+    if waypoint || shift {
+        return ClickIntent::AddWaypoint([floor[0], floor[1], field]);
+    }
+    let z = match centroid_m {
+        Some(c) if c[2] > GROUNDED_BELOW_M => c[2],
+        _ => field,
+    };
+    ClickIntent::GoTo([floor[0], floor[1], z])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -173,5 +230,50 @@ mod tests {
             list.push([0.0, 0.0, 1.0], None).expect("room");
         }
         assert_eq!(list.push([0.0, 0.0, 1.0], None), Err(Refusal::TooMany));
+    }
+
+    #[test]
+    fn a_click_picks_a_drone_unless_it_places_a_waypoint() {
+        let floor = Some([1.0, 2.0, 0.0]);
+        assert_eq!(
+            click_intent(Some(3), floor, false, false, None, None),
+            ClickIntent::Pick {
+                id: 3,
+                toggle: false
+            }
+        );
+        assert_eq!(
+            click_intent(Some(3), floor, true, false, None, None),
+            ClickIntent::Pick {
+                id: 3,
+                toggle: true
+            }
+        );
+        assert_eq!(
+            click_intent(Some(3), floor, false, true, None, Some(0.8)),
+            ClickIntent::AddWaypoint([1.0, 2.0, 0.8])
+        );
+    }
+
+    #[test]
+    fn a_floor_click_adds_a_waypoint_with_shift_and_flies_the_selection_without() {
+        let floor = Some([1.0, 2.0, 0.0]);
+        assert_eq!(
+            click_intent(None, floor, true, false, None, None),
+            ClickIntent::AddWaypoint([1.0, 2.0, DEFAULT_CLICK_HEIGHT_M])
+        );
+        // Airborne selection: keeps its height; on the ground: the height field's.
+        assert_eq!(
+            click_intent(None, floor, false, false, Some([0.0, 0.0, 0.7]), Some(1.2)),
+            ClickIntent::GoTo([1.0, 2.0, 0.7])
+        );
+        assert_eq!(
+            click_intent(None, floor, false, false, Some([0.0, 0.0, 0.02]), Some(1.2)),
+            ClickIntent::GoTo([1.0, 2.0, 1.2])
+        );
+        assert_eq!(
+            click_intent(None, None, false, false, None, None),
+            ClickIntent::Nothing
+        );
     }
 }
