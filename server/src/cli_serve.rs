@@ -283,7 +283,7 @@ pub fn run(args: ServeArgs) -> Result<()> {
         };
         let mut allowed_origins = file.allow_origins.clone();
         allowed_origins.extend(args.allow_origins.iter().cloned());
-        let rt_config = RuntimeConfig {
+        let mut rt_config = RuntimeConfig {
             drones,
             seed,
             swarm,
@@ -292,6 +292,9 @@ pub fn run(args: ServeArgs) -> Result<()> {
             world,
             ..RuntimeConfig::default()
         };
+        if file.geofence.is_none() {
+            rt_config.fit_geofence_to_spawns();
+        }
         let api = ApiConfig {
             token: token.clone(),
             web: web.clone(),

@@ -110,6 +110,42 @@ impl Default for RuntimeConfig {
 /// Most simulated drones one runtime runs.
 pub const MAX_SIM_DRONES: usize = 2000;
 
+/// Room kept between the spawn grid and a geofence grown to hold it
+/// ([`RuntimeConfig::fit_geofence_to_spawns`]) [m].
+pub const SPAWN_GEOFENCE_MARGIN_M: f32 = 1.0;
+
+/// Where the simulated drones stand at start, `(x, y)` [m]: a square grid centred on the
+/// origin, `spacing_m` apart, row by row.
+pub fn spawn_grid_m(drones: usize, spacing_m: f32) -> Vec<[f32; 2]> {
+    let cols = (drones as f64).sqrt().ceil() as usize;
+    let rows = drones.div_ceil(cols.max(1));
+    (0..drones)
+        .map(|i| {
+            let (r, c) = (i / cols, i % cols);
+            [
+                (c as f32 - (cols as f32 - 1.0) / 2.0) * spacing_m,
+                (r as f32 - (rows as f32 - 1.0) / 2.0) * spacing_m,
+            ]
+        })
+        .collect()
+}
+
+impl RuntimeConfig {
+    /// Widens the geofence in x and y, where needed, so that the spawn grid of the simulated
+    /// drones lies inside it with [`SPAWN_GEOFENCE_MARGIN_M`] to spare: what the CLI does when
+    /// no geofence is configured, so that the default scene flies every drone it spawns. A
+    /// geofence that already holds the grid is kept as it is.
+    pub fn fit_geofence_to_spawns(&mut self) {
+        let g = &mut self.swarm.geofence;
+        for [x, y] in spawn_grid_m(self.drones, self.spacing_m) {
+            for (k, v) in [(0, x), (1, y)] {
+                g.min_m[k] = g.min_m[k].min(v - SPAWN_GEOFENCE_MARGIN_M);
+                g.max_m[k] = g.max_m[k].max(v + SPAWN_GEOFENCE_MARGIN_M);
+            }
+        }
+    }
+}
+
 /// Why the runtime could not start.
 #[derive(Debug, thiserror::Error)]
 pub enum RuntimeError {
@@ -324,14 +360,22 @@ struct SimBackend {
 impl SimBackend {
     fn new(config: &RuntimeConfig) -> Result<Self, RuntimeError> {
         let n = config.drones;
-        let cols = (n as f64).sqrt().ceil() as usize;
-        let spawns: Vec<DroneSpawn> = (0..n)
-            .map(|i| {
-                let (r, c) = (i / cols, i % cols);
-                let x = (c as f32 - (cols as f32 - 1.0) / 2.0) * config.spacing_m;
-                let y = (r as f32 - ((n.div_ceil(cols)) as f32 - 1.0) / 2.0) * config.spacing_m;
-                DroneSpawn::on_ground(x, y).with_params(Params::full())
-            })
+        let g = config.swarm.geofence;
+        let grid = spawn_grid_m(n, config.spacing_m);
+        if let Some((i, [x, y])) = grid
+            .iter()
+            .enumerate()
+            .find(|(_, p)| !g.contains([p[0], p[1], g.min_m[2]]))
+        {
+            return Err(RuntimeError::Config(format!(
+                "drone {i} would stand at ({x:.2}, {y:.2}) m, outside the geofence \
+                 ({:.1}..{:.1}, {:.1}..{:.1}) m: widen the geofence or fly fewer drones",
+                g.min_m[0], g.max_m[0], g.min_m[1], g.max_m[1]
+            )));
+        }
+        let spawns: Vec<DroneSpawn> = grid
+            .iter()
+            .map(|&[x, y]| DroneSpawn::on_ground(x, y).with_params(Params::full()))
             .collect();
         // Drone i keeps the random properties, noise and radio id it had when each radio had
         // its own world (radio k's seeded `seed + k`, the drone its index on the radio).

@@ -1,0 +1,115 @@
+//! The defaults fly what they spawn: `swarmdeck --drones N` with no geofence configured grows
+//! the geofence around its spawn grid, so "take off all" is accepted for any swarm size; a
+//! configured geofence that cannot hold the grid is a clear start-up error instead.
+
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::TcpStream;
+use std::process::{Child, Command, Stdio};
+
+/// A running `swarmdeck`, killed when dropped.
+struct Running(Child);
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Starts `swarmdeck ARGS --listen 127.0.0.1:0` and returns it with its `host:port`, read from
+/// the banner's "console at" line.
+fn start(args: &[&str]) -> (Running, String) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_swarmdeck"))
+        .args(args)
+        .args(["--listen", "127.0.0.1:0"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("run swarmdeck");
+    let stdout = child.stdout.take().expect("piped stdout");
+    let running = Running(child);
+    for line in BufReader::new(stdout).lines() {
+        let line = line.expect("banner line");
+        if let Some(rest) = line.split("console at http://").nth(1) {
+            let addr = rest.split('/').next().expect("host:port").to_owned();
+            return (running, addr);
+        }
+    }
+    panic!("swarmdeck ended without printing its address");
+}
+
+/// One HTTP/1.1 request; returns the status code and the body.
+fn request(addr: &str, method: &str, path: &str, body: &str) -> (u16, String) {
+    let mut s = TcpStream::connect(addr).expect("connect");
+    write!(
+        s,
+        "{method} {path} HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\n\
+         Content-Length: {}\r\nConnection: close\r\n\r\n{body}",
+        body.len()
+    )
+    .expect("send");
+    let mut answer = String::new();
+    s.read_to_string(&mut answer).expect("read");
+    let status = answer
+        .split_whitespace()
+        .nth(1)
+        .and_then(|c| c.parse().ok())
+        .expect("status line");
+    let body = answer
+        .split_once("\r\n\r\n")
+        .map(|(_, b)| b.to_owned())
+        .unwrap_or_default();
+    (status, body)
+}
+
+#[test]
+fn two_hundred_default_drones_can_all_take_off() {
+    let (_server, addr) = start(&["--drones", "200"]);
+    let (status, scene) = request(&addr, "GET", "/api/v1/scene", "");
+    assert_eq!(status, 200, "{scene}");
+    // Right after start the mocap may not have seen every drone yet (a 409 that says so):
+    // retry that one refusal until a deadline; any other answer counts.
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(20);
+    let (status, body) = loop {
+        let (status, body) = request(
+            &addr,
+            "POST",
+            "/api/v1/swarm/commands",
+            r#"{"type":"takeoff"}"#,
+        );
+        if status == 409
+            && body.contains("mocap does not see")
+            && std::time::Instant::now() < deadline
+        {
+            std::thread::sleep(std::time::Duration::from_millis(100));
+            continue;
+        }
+        break (status, body);
+    };
+    assert!(
+        (200..300).contains(&status),
+        "take off all: {status} {body} (scene {scene})"
+    );
+}
+
+#[test]
+fn a_configured_geofence_too_small_for_the_grid_is_a_start_error() {
+    let dir = std::env::temp_dir().join(format!("swarmdeck-defaults-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let config = dir.join("small.toml");
+    std::fs::write(
+        &config,
+        "[geofence]\nmin_m = [-1.0, -1.0, 0.0]\nmax_m = [1.0, 1.0, 2.0]\n",
+    )
+    .expect("write config");
+    let out = Command::new(env!("CARGO_BIN_EXE_swarmdeck"))
+        .args(["--drones", "50", "--listen", "127.0.0.1:0", "--config"])
+        .arg(&config)
+        .output()
+        .expect("run swarmdeck");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(stderr.contains("outside the geofence"), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
