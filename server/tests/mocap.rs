@@ -582,11 +582,13 @@ mod mocap {
         assert_eq!(stats.last_error, None);
 
         // Silence: more than 3 frame intervals without frames is one more dropout.
-        tokio::time::sleep(Duration::from_millis(100)).await;
+        wait_until("a stall", || handle.stats().stalls >= 1).await;
         let stats = handle.stats();
-        assert!(stats.stalls >= 1, "{stats:?}");
         assert_eq!(stats.dropouts, stats.frame_gaps + stats.stalls);
-        assert!(stats.last_frame_age_s.unwrap() >= 0.09, "{stats:?}");
+        assert!(
+            stats.last_frame_age_s.unwrap() >= 0.03,
+            "a stall is 3 frame intervals of silence: {stats:?}"
+        );
     }
 
     #[tokio::test]

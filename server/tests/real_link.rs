@@ -108,8 +108,13 @@ async fn real_links_carry_mocap_poses_and_commands() {
         "no log TOC request: {got:?}"
     );
 
-    // The API shows the mocap positions.
-    tokio::time::sleep(Duration::from_millis(100)).await;
+    // The API shows the mocap positions (once the next snapshot is out).
+    let shown =
+        |s: &swarmdeck_server::runtime::Snapshot| s.drones.len() == 2 && s.drones[0].mocap_ok;
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while !shown(&server.hub.snapshot.borrow()) && Instant::now() < deadline {
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
     let snap = server.hub.snapshot.borrow().clone();
     assert_eq!(snap.drones.len(), 2);
     assert!((snap.drones[0].position_m[0] - 0.5).abs() < 1e-6 && snap.drones[0].mocap_ok);
@@ -144,14 +149,25 @@ async fn real_links_carry_mocap_poses_and_commands() {
     // Faults are for simulated drones only.
     assert!(server.hub.fault(Default::default()).await.is_err());
 
-    // Latency from a mocap frame's arrival to the link taking its packet.
-    tokio::time::sleep(Duration::from_millis(1200)).await;
-    let stats = server
-        .hub
-        .stats
-        .lock()
-        .map(|s| s.clone())
-        .unwrap_or_default();
+    // Latency from a mocap frame's arrival to the link taking its packet, once the stats
+    // have a rate and a latency figure (the rate needs about a second of frames).
+    let stats_now = || {
+        server
+            .hub
+            .stats
+            .lock()
+            .map(|s| s.clone())
+            .unwrap_or_default()
+    };
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let mut stats = stats_now();
+    while Instant::now() < deadline
+        && !(stats["mocap_to_radio_ms"]["p99"].is_number()
+            && stats["mocap"]["rate_hz"].as_f64().unwrap_or(0.0) > 80.0)
+    {
+        tokio::time::sleep(Duration::from_millis(50)).await;
+        stats = stats_now();
+    }
     let p99 = stats["mocap_to_radio_ms"]["p99"]
         .as_f64()
         .unwrap_or(f64::NAN);

@@ -108,9 +108,14 @@ async fn a_recorded_flight_replays_with_pause_and_seek() {
     ))
     .await
     .expect("send");
-    tokio::time::sleep(Duration::from_millis(300)).await;
-    let a = api.get("/replay").await.json();
+    let deadline = std::time::Instant::now() + Duration::from_secs(5);
+    let mut a = api.get("/replay").await.json();
+    while a["paused"] != true && std::time::Instant::now() < deadline {
+        tokio::time::sleep(Duration::from_millis(20)).await;
+        a = api.get("/replay").await.json();
+    }
     assert_eq!(a["paused"], true, "{a}");
+    // Paused for half a second: the position does not move.
     tokio::time::sleep(Duration::from_millis(500)).await;
     let b = api.get("/replay").await.json();
     assert_eq!(a["position_s"], b["position_s"]);
