@@ -195,6 +195,7 @@ fn main() -> ExitCode {
     // Usage errors exit with 2 (clap, and a bad world file or key); run-time errors with 1,
     // as one line and its causes.
     let cli = Cli::parse();
+    init_logging();
     if let Some(Command::Sim(args)) = &cli.command {
         match args.config() {
             Err(e) => {
@@ -606,6 +607,19 @@ fn parse_count(text: &str, max: usize) -> Result<usize, String> {
     } else {
         Err(format!("must be between 1 and {max}"))
     }
+}
+
+/// Log lines on stderr, filtered by `RUST_LOG` (default `warn`: link, mocap and radio
+/// warnings only; `RUST_LOG=info` adds one line per HTTP request and every swarm event). The
+/// `log` records of the crates below (nusb, tungstenite, mcap) arrive through tracing-log.
+fn init_logging() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .try_init();
 }
 
 fn parse_scenario_drones(text: &str) -> Result<usize, String> {

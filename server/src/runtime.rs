@@ -107,6 +107,18 @@ impl Default for RuntimeConfig {
     }
 }
 
+/// One log line per swarm event (`RUST_LOG=info` shows them all; warnings and errors, such as
+/// link or mocap loss, show at the default level).
+fn log_event(event: &Event) {
+    let drone = event.drone.map_or(-1, i64::from);
+    let kind = format!("{:?}", event.kind);
+    match event.severity {
+        Severity::Info => tracing::info!(t_s = event.t_s, drone, kind, "{}", event.message),
+        Severity::Warning => tracing::warn!(t_s = event.t_s, drone, kind, "{}", event.message),
+        Severity::Error => tracing::error!(t_s = event.t_s, drone, kind, "{}", event.message),
+    }
+}
+
 /// Most simulated drones one runtime runs.
 pub const MAX_SIM_DRONES: usize = 2000;
 
@@ -1024,21 +1036,7 @@ impl Runtime {
 
     fn publish_events(&mut self) {
         for event in self.manager.drain_events() {
-            for o in &mut self.observers {
-                o.event(&event);
-            }
-            let msg = ServerMessage::Event {
-                event: event.clone(),
-            };
-            if let Ok(json) = serde_json::to_string(&msg) {
-                let _ = self.hub.events.send(Arc::from(json));
-            }
-            if let Ok(mut recent) = self.hub.recent_events.lock() {
-                recent.push_back(event);
-                while recent.len() > self.config.event_history {
-                    recent.pop_front();
-                }
-            }
+            self.manager_event(event);
         }
     }
 
@@ -1151,7 +1149,10 @@ impl Runtime {
         }
     }
 
+    /// Hands one event to the observers (the recorder), the live clients and the history new
+    /// clients get (bounded by [`RuntimeConfig::event_history`] in every mode), and logs it.
     fn manager_event(&mut self, event: Event) {
+        log_event(&event);
         for o in &mut self.observers {
             o.event(&event);
         }
@@ -1163,6 +1164,9 @@ impl Runtime {
         }
         if let Ok(mut recent) = self.hub.recent_events.lock() {
             recent.push_back(event);
+            while recent.len() > self.config.event_history {
+                recent.pop_front();
+            }
         }
     }
 

@@ -1,6 +1,8 @@
-//! The defaults fly what they spawn: `swarmdeck --drones N` with no geofence configured grows
-//! the geofence around its spawn grid, so "take off all" is accepted for any swarm size; a
-//! configured geofence that cannot hold the grid is a clear start-up error instead.
+//! `swarmdeck` (the mission server) started as a user starts it, on a free loopback port:
+//! - the defaults fly what they spawn: with no geofence configured it grows around the spawn
+//!   grid, so "take off all" is accepted for any swarm size; a configured geofence that cannot
+//!   hold the grid is a clear start-up error instead;
+//! - `RUST_LOG=info` logs one line per HTTP request on stderr.
 
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpStream;
@@ -16,16 +18,20 @@ impl Drop for Running {
     }
 }
 
-/// Starts `swarmdeck ARGS --listen 127.0.0.1:0` and returns it with its `host:port`, read from
-/// the banner's "console at" line.
-fn start(args: &[&str]) -> (Running, String) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_swarmdeck"))
-        .args(args)
+/// Starts `swarmdeck ARGS --listen 127.0.0.1:0` (with `RUST_LOG` set to `rust_log`, and stderr
+/// piped when it is set) and returns it with its `host:port`, read from the banner's "console
+/// at" line.
+fn start(args: &[&str], rust_log: Option<&str>) -> (Running, String) {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_swarmdeck"));
+    cmd.args(args)
         .args(["--listen", "127.0.0.1:0"])
+        .env_remove("RUST_LOG")
         .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("run swarmdeck");
+        .stderr(Stdio::null());
+    if let Some(filter) = rust_log {
+        cmd.env("RUST_LOG", filter).stderr(Stdio::piped());
+    }
+    let mut child = cmd.spawn().expect("run swarmdeck");
     let stdout = child.stdout.take().expect("piped stdout");
     let running = Running(child);
     for line in BufReader::new(stdout).lines() {
@@ -64,7 +70,7 @@ fn request(addr: &str, method: &str, path: &str, body: &str) -> (u16, String) {
 
 #[test]
 fn two_hundred_default_drones_can_all_take_off() {
-    let (_server, addr) = start(&["--drones", "200"]);
+    let (_server, addr) = start(&["--drones", "200"], None);
     let (status, scene) = request(&addr, "GET", "/api/v1/scene", "");
     assert_eq!(status, 200, "{scene}");
     // Right after start the mocap may not have seen every drone yet (a 409 that says so):
@@ -112,4 +118,32 @@ fn a_configured_geofence_too_small_for_the_grid_is_a_start_error() {
     assert!(stderr.contains("outside the geofence"), "{stderr}");
     assert!(!stderr.contains("panicked"), "{stderr}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn rust_log_info_logs_each_request() {
+    let (mut server, addr) = start(&["--drones", "2"], Some("info"));
+    let (status, _) = request(&addr, "GET", "/api/v1/health", "");
+    assert_eq!(status, 200);
+    let stderr = server.0.stderr.take().expect("piped stderr");
+    // Read lines until the request's (the reader ends when the process is killed).
+    let (tx, rx) = std::sync::mpsc::sync_channel(256);
+    std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
+    let mut seen = Vec::new();
+    while let Ok(line) =
+        rx.recv_timeout(deadline.saturating_duration_since(std::time::Instant::now()))
+    {
+        if line.contains("/api/v1/health") && line.contains("200") {
+            return;
+        }
+        seen.push(line);
+    }
+    panic!("no request line on stderr; saw: {seen:#?}");
 }
