@@ -86,6 +86,7 @@ def main():
 
     # The server refuses what the geofence does not allow.
     req = urllib.request.Request(api.url + "/drones/0/commands", method="POST",
+                                 headers={"Content-Type": "application/json"},
                                  data=json.dumps({"type": "goto", "position_m": [50, 0, 1]}).encode())
     if api.token:
         req.add_header("Authorization", "Bearer " + api.token)

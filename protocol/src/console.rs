@@ -210,12 +210,17 @@ pub enum ErrorCode {
     PayloadTooLarge,
     /// Missing or wrong access token.
     Unauthorized,
-    /// WebSocket upgrade from a page of another origin.
+    /// A request from a page of another origin or site (`Origin`, `Sec-Fetch-Site`).
     ForbiddenOrigin,
     /// No such route.
     NotFound,
     /// Replay controls when the server is not replaying.
     NotReplaying,
+    /// The `Host` header does not name this server (DNS rebinding, or a name not configured
+    /// with `--allow-host`).
+    ForbiddenHost,
+    /// A state-changing request without `Content-Type: application/json`.
+    UnsupportedMediaType,
 }
 
 /// An error answer: a code a program can match on and a message a person can read.

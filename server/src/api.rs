@@ -18,11 +18,14 @@
 //! | GET | `/api/v1/openapi.json` | this table as OpenAPI 3.1 |
 //!
 //! Errors are a 4xx with an [`ApiError`] body (`{"code": "...", "message": "..."}`); a refused
-//! request changes nothing. Security: with an access token set (always, when listening beyond
-//! loopback) every `/api/v1` route but `health` needs `Authorization: Bearer TOKEN` or
-//! `?token=TOKEN`; WebSocket upgrades from a page of another origin are refused; bodies and
-//! WebSocket messages are limited to [`MAX_MESSAGE_BYTES`].
+//! request changes nothing. Security: every request must name this server in `Host`, and a
+//! browser page must be of this server's origin (or `--allow-origin`); state-changing requests
+//! need `Content-Type: application/json` ([`crate::request_guard`]). With an access token set
+//! (always, when listening beyond loopback) every `/api/v1` route but `health` needs
+//! `Authorization: Bearer TOKEN` (or, without that header, `?token=TOKEN`); bodies and WebSocket
+//! messages are limited to [`MAX_MESSAGE_BYTES`].
 
+use std::net::SocketAddr;
 use std::sync::Arc;
 use tower_http::trace::{DefaultMakeSpan, DefaultOnResponse, TraceLayer};
 
@@ -41,6 +44,7 @@ use swarmdeck_protocol::console::{
 };
 use tokio::sync::broadcast::error::RecvError;
 
+use crate::request_guard::RequestPolicy;
 use crate::runtime::{Hub, Pace, SimFault};
 use crate::web_assets::WebSource;
 
@@ -50,8 +54,8 @@ pub struct AppState {
     hub: Hub,
     token: Option<Arc<str>>,
     web: Option<WebSource>,
-    /// Origins allowed to open the WebSocket besides the server's own.
-    allowed_origins: Arc<[String]>,
+    /// Which hosts and origins may reach the API ([`crate::request_guard`]).
+    policy: Arc<RequestPolicy>,
 }
 
 impl std::fmt::Debug for AppState {
@@ -70,8 +74,12 @@ pub struct ApiConfig {
     pub token: Option<String>,
     /// The web console's files (`index.html`, `pkg/…`): a folder or the copy embedded in the binary.
     pub web: Option<WebSource>,
-    /// Extra origins allowed to open the WebSocket (e.g. `http://localhost:5173`).
+    /// Extra origins whose pages may use the API and WebSocket (`--allow-origin`, e.g.
+    /// `http://localhost:5173`), exactly as browsers send them.
     pub allowed_origins: Vec<String>,
+    /// Extra host names the `Host` header may give besides loopback and the bound address
+    /// (`--allow-host`, e.g. a DNS name of this machine).
+    pub allowed_hosts: Vec<String>,
 }
 
 /// An error answer.
@@ -93,7 +101,8 @@ pub fn status_of(code: ErrorCode) -> StatusCode {
         ErrorCode::InvalidState | ErrorCode::NotReplaying => StatusCode::CONFLICT,
         ErrorCode::PayloadTooLarge => StatusCode::PAYLOAD_TOO_LARGE,
         ErrorCode::Unauthorized => StatusCode::UNAUTHORIZED,
-        ErrorCode::ForbiddenOrigin => StatusCode::FORBIDDEN,
+        ErrorCode::ForbiddenOrigin | ErrorCode::ForbiddenHost => StatusCode::FORBIDDEN,
+        ErrorCode::UnsupportedMediaType => StatusCode::UNSUPPORTED_MEDIA_TYPE,
     }
 }
 
@@ -156,13 +165,22 @@ pub fn parse_swarm_command(body: &[u8]) -> Result<(Option<Vec<u32>>, Command), F
     Ok((drones, command))
 }
 
-/// The router.
-pub fn router(hub: Hub, config: ApiConfig) -> Router {
+/// The router of a server bound to `bound`.
+pub fn router(hub: Hub, config: ApiConfig, bound: SocketAddr) -> Router {
+    let policy = RequestPolicy {
+        bound,
+        allowed_hosts: config
+            .allowed_hosts
+            .iter()
+            .map(|h| h.trim().to_ascii_lowercase())
+            .collect(),
+        allowed_origins: config.allowed_origins,
+    };
     let state = AppState {
         hub,
         token: config.token.map(Arc::from),
         web: config.web,
-        allowed_origins: config.allowed_origins.into(),
+        policy: Arc::new(policy),
     };
     let api = Router::new()
         .route("/drones", get(drones))
@@ -184,6 +202,7 @@ pub fn router(hub: Hub, config: ApiConfig) -> Router {
         .nest("/api/v1", api)
         .fallback(get(static_file))
         .layer(DefaultBodyLimit::max(MAX_MESSAGE_BYTES))
+        .layer(middleware::from_fn_with_state(state.clone(), guard))
         // One `info` line per request, when it is answered: method, path, status, latency.
         .layer(
             TraceLayer::new_for_http()
@@ -194,31 +213,62 @@ pub fn router(hub: Hub, config: ApiConfig) -> Router {
         .with_state(state)
 }
 
+/// Refuses, before any handler, requests a page of another site could make through the
+/// operator's browser ([`crate::request_guard`]).
+async fn guard(State(state): State<AppState>, req: Request, next: Next) -> Response {
+    let headers = req.headers();
+    let text = |name: header::HeaderName| headers.get(name).and_then(|v| v.to_str().ok());
+    let host = text(header::HOST)
+        .map(str::to_owned)
+        .or_else(|| req.uri().authority().map(|a| a.to_string()));
+    let verdict = state.policy.check_host(host.as_deref()).and_then(|()| {
+        if req.method().is_safe() {
+            Ok(())
+        } else {
+            state.policy.check_state_change(
+                text(header::ORIGIN),
+                headers.get("sec-fetch-site").and_then(|v| v.to_str().ok()),
+                text(header::CONTENT_TYPE),
+            )
+        }
+    });
+    match verdict {
+        Ok(()) => next.run(req).await,
+        Err(e) => Failure(e).into_response(),
+    }
+}
+
 #[derive(Debug, Deserialize)]
 struct TokenQuery {
     token: Option<String>,
 }
 
-fn constant_time_eq(a: &[u8], b: &[u8]) -> bool {
-    a.len() == b.len() && a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
+/// `given == expected`, in a time that depends on `expected`'s length only (not on where the
+/// first difference is, nor on `given`'s length).
+fn constant_time_eq(given: &[u8], expected: &[u8]) -> bool {
+    let mut diff = u8::from(given.len() != expected.len());
+    for (i, e) in expected.iter().enumerate() {
+        diff |= given.get(i).copied().unwrap_or(!e) ^ e;
+    }
+    diff == 0
+}
+
+/// The token of an `Authorization: Bearer TOKEN` header (the scheme in any case).
+fn bearer_token(value: &str) -> Option<&str> {
+    let (scheme, token) = value.trim().split_once(' ')?;
+    scheme.eq_ignore_ascii_case("bearer").then(|| token.trim())
 }
 
 async fn auth(State(state): State<AppState>, req: Request, next: Next) -> Response {
     let Some(token) = &state.token else {
         return next.run(req).await;
     };
-    let bearer = req
-        .headers()
-        .get(header::AUTHORIZATION)
-        .and_then(|v| v.to_str().ok())
-        .and_then(|v| v.strip_prefix("Bearer "))
-        .map(str::to_owned);
-    let query = req
-        .uri()
-        .query()
-        .and_then(serde_urlencoded_token)
-        .or(bearer);
-    match query {
+    // The header wins over `?token=` (which only browsers' WebSocket upgrades need).
+    let given = match req.headers().get(header::AUTHORIZATION) {
+        Some(v) => v.to_str().ok().and_then(bearer_token).map(str::to_owned),
+        None => req.uri().query().and_then(serde_urlencoded_token),
+    };
+    match given {
         Some(t) if constant_time_eq(t.as_bytes(), token.as_bytes()) => next.run(req).await,
         Some(_) => fail(ErrorCode::Unauthorized, "wrong access token").into_response(),
         None => fail(
@@ -370,33 +420,14 @@ async fn openapi() -> impl IntoResponse {
     )
 }
 
-/// `true` if a WebSocket upgrade's `Origin` may connect: none (not a browser), the server's
-/// own host, or one of the allowed origins.
-fn origin_allowed(headers: &HeaderMap, allowed: &[String]) -> bool {
-    let Some(origin) = headers.get(header::ORIGIN).and_then(|v| v.to_str().ok()) else {
-        return true;
-    };
-    if allowed.iter().any(|a| a == origin) {
-        return true;
-    }
-    let host = headers.get(header::HOST).and_then(|v| v.to_str().ok());
-    let origin_host = origin
-        .strip_prefix("http://")
-        .or_else(|| origin.strip_prefix("https://"));
-    matches!((host, origin_host), (Some(h), Some(o)) if h.eq_ignore_ascii_case(o))
-}
-
 async fn ws(
     State(state): State<AppState>,
     headers: HeaderMap,
     upgrade: WebSocketUpgrade,
 ) -> Result<Response, Failure> {
-    if !origin_allowed(&headers, &state.allowed_origins) {
-        return Err(fail(
-            ErrorCode::ForbiddenOrigin,
-            "WebSocket from a page of another origin: refused",
-        ));
-    }
+    state
+        .policy
+        .check_origin(headers.get(header::ORIGIN).and_then(|v| v.to_str().ok()))?;
     Ok(upgrade
         .max_message_size(MAX_MESSAGE_BYTES)
         .max_frame_size(MAX_MESSAGE_BYTES)
@@ -622,14 +653,15 @@ mod tests {
     }
 
     #[test]
-    fn origins_are_checked_against_the_host() {
-        let mut h = HeaderMap::new();
-        assert!(origin_allowed(&h, &[]));
-        h.insert(header::HOST, "127.0.0.1:8080".parse().unwrap());
-        h.insert(header::ORIGIN, "http://127.0.0.1:8080".parse().unwrap());
-        assert!(origin_allowed(&h, &[]));
-        h.insert(header::ORIGIN, "http://evil.example".parse().unwrap());
-        assert!(!origin_allowed(&h, &[]));
-        assert!(origin_allowed(&h, &["http://evil.example".to_owned()]));
+    fn tokens_compare_whole_and_the_bearer_scheme_in_any_case() {
+        assert!(constant_time_eq(b"secret", b"secret"));
+        assert!(!constant_time_eq(b"secre", b"secret"));
+        assert!(!constant_time_eq(b"secrets", b"secret"));
+        assert!(!constant_time_eq(b"", b"secret"));
+        assert!(!constant_time_eq(b"secreT", b"secret"));
+        assert_eq!(bearer_token("Bearer abc"), Some("abc"));
+        assert_eq!(bearer_token("bearer  abc "), Some("abc"));
+        assert_eq!(bearer_token("Basic abc"), None);
+        assert_eq!(bearer_token("Bearer"), None);
     }
 }

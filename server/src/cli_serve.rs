@@ -8,6 +8,7 @@
 //! mocap = "sim"
 //! record = "flights"
 //! seed = 1
+//! allow_hosts = ["drones.lab"] # names besides loopback and the bound address (Host header)
 //! manual_speed_m_s = 1.5
 //! world = "worlds/gusty.toml" # a world file, relative to this file (docs/world-file.md)
 //! [geofence]
@@ -80,9 +81,14 @@ pub struct ServeArgs {
     /// `cargo xtask build-web`].
     #[arg(long, value_name = "DIR")]
     web_dir: Option<PathBuf>,
-    /// Another origin allowed to open the WebSocket (repeatable).
+    /// Another origin whose pages may use the API and WebSocket, as browsers send it
+    /// (`http://host:port`; repeatable).
     #[arg(long = "allow-origin", value_name = "ORIGIN")]
     allow_origins: Vec<String>,
+    /// Another name this server may be reached by (the `Host` header; loopback names and the
+    /// bound address always work; repeatable).
+    #[arg(long = "allow-host", value_name = "NAME")]
+    allow_hosts: Vec<String>,
     /// The simulated swarm's world (`--world FILE`, `--set KEY=VALUE`).
     #[command(flatten)]
     pub(crate) world: crate::cli_world::WorldArgs,
@@ -115,6 +121,8 @@ struct FileConfig {
     web_dir: Option<PathBuf>,
     #[serde(default)]
     allow_origins: Vec<String>,
+    #[serde(default)]
+    allow_hosts: Vec<String>,
     geofence: Option<Aabb>,
     #[serde(default)]
     obstacles: Vec<Aabb>,
@@ -283,6 +291,8 @@ pub fn run(args: ServeArgs) -> Result<()> {
         };
         let mut allowed_origins = file.allow_origins.clone();
         allowed_origins.extend(args.allow_origins.iter().cloned());
+        let mut allowed_hosts = file.allow_hosts.clone();
+        allowed_hosts.extend(args.allow_hosts.iter().cloned());
         let mut rt_config = RuntimeConfig {
             drones,
             seed,
@@ -299,6 +309,7 @@ pub fn run(args: ServeArgs) -> Result<()> {
             token: token.clone(),
             web: web.clone(),
             allowed_origins,
+            allowed_hosts,
         };
         let server = match (&args.replay, real_backend) {
             (Some(_), Some(_)) => bail!("--replay and real links cannot be combined"),

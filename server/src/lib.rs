@@ -1,7 +1,8 @@
 //! The mission server's library. The `swarmdeck` binary (`main.rs`) builds on it.
 //!
 //! - [`serve`]: starts the server ([`serve::Server`]): the [`runtime`] task (simulated swarm,
-//!   radio scheduler, [`swarm`] manager) and the [`api`] (REST, WebSocket, the console's files).
+//!   radio scheduler, [`swarm`] manager) and the [`api`] (REST, WebSocket, the console's files),
+//!   behind [`request_guard`] (Host, Origin and content-type checks against other sites' pages).
 //!
 //! - [`link`]: the [`link::Link`] interface and its transports (simulated radio, CRTP over UDP,
 //!   Crazyradio over USB), and link URIs.
@@ -18,6 +19,7 @@ mod openapi;
 pub mod radio_scheduler;
 pub mod real;
 pub mod record;
+pub mod request_guard;
 pub mod runtime;
 pub mod serve;
 pub mod sim_serve;

@@ -56,7 +56,7 @@ pub fn document() -> String {
             "securitySchemes": {"token": {"type": "http", "scheme": "bearer", "description": "needed when the server has an access token (always when it listens beyond loopback); also accepted as ?token="}},
             "schemas": {
                 "ApiError": {"type": "object", "properties": {
-                    "code": {"enum": ["bad_request", "invalid_value", "unknown_drone", "outside_geofence", "invalid_state", "payload_too_large", "unauthorized", "forbidden_origin", "not_found", "not_replaying"]},
+                    "code": {"enum": ["bad_request", "invalid_value", "unknown_drone", "outside_geofence", "invalid_state", "payload_too_large", "unauthorized", "forbidden_origin", "not_found", "not_replaying", "forbidden_host", "unsupported_media_type"]},
                     "message": {"type": "string"}}, "required": ["code", "message"]},
                 "Command": command_schema(),
                 "CommandReply": {"type": "object", "properties": {"drones": {"type": "array", "items": {"type": "integer"}}, "command": {"type": "string"}}, "required": ["drones", "command"]},

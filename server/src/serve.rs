@@ -83,7 +83,7 @@ impl Server {
             })
             .await;
         });
-        let app = api::router(hub.clone(), api);
+        let app = api::router(hub.clone(), api, addr);
         let http = tokio::spawn(async move {
             let _ = axum::serve(listener, app)
                 .with_graceful_shutdown(async move {

@@ -4,69 +4,11 @@
 //!   hold the grid is a clear start-up error instead;
 //! - `RUST_LOG=info` logs one line per HTTP request on stderr.
 
-use std::io::{BufRead, BufReader, Read, Write};
-use std::net::TcpStream;
-use std::process::{Child, Command, Stdio};
+mod common;
 
-/// A running `swarmdeck`, killed when dropped.
-struct Running(Child);
-
-impl Drop for Running {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-/// Starts `swarmdeck ARGS --listen 127.0.0.1:0` (with `RUST_LOG` set to `rust_log`, and stderr
-/// piped when it is set) and returns it with its `host:port`, read from the banner's "console
-/// at" line.
-fn start(args: &[&str], rust_log: Option<&str>) -> (Running, String) {
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_swarmdeck"));
-    cmd.args(args)
-        .args(["--listen", "127.0.0.1:0"])
-        .env_remove("RUST_LOG")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null());
-    if let Some(filter) = rust_log {
-        cmd.env("RUST_LOG", filter).stderr(Stdio::piped());
-    }
-    let mut child = cmd.spawn().expect("run swarmdeck");
-    let stdout = child.stdout.take().expect("piped stdout");
-    let running = Running(child);
-    for line in BufReader::new(stdout).lines() {
-        let line = line.expect("banner line");
-        if let Some(rest) = line.split("console at http://").nth(1) {
-            let addr = rest.split('/').next().expect("host:port").to_owned();
-            return (running, addr);
-        }
-    }
-    panic!("swarmdeck ended without printing its address");
-}
-
-/// One HTTP/1.1 request; returns the status code and the body.
-fn request(addr: &str, method: &str, path: &str, body: &str) -> (u16, String) {
-    let mut s = TcpStream::connect(addr).expect("connect");
-    write!(
-        s,
-        "{method} {path} HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\n\
-         Content-Length: {}\r\nConnection: close\r\n\r\n{body}",
-        body.len()
-    )
-    .expect("send");
-    let mut answer = String::new();
-    s.read_to_string(&mut answer).expect("read");
-    let status = answer
-        .split_whitespace()
-        .nth(1)
-        .and_then(|c| c.parse().ok())
-        .expect("status line");
-    let body = answer
-        .split_once("\r\n\r\n")
-        .map(|(_, b)| b.to_owned())
-        .unwrap_or_default();
-    (status, body)
-}
+use common::{request, start};
+use std::io::{BufRead, BufReader};
+use std::process::Command;
 
 #[test]
 fn two_hundred_default_drones_can_all_take_off() {
