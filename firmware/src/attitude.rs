@@ -145,6 +145,11 @@ impl AttitudeController {
 pub struct TorqueLead {
     /// Low-passed roll/pitch torque `u` [N·m].
     low: Vec3,
+    /// `(dt_s, filter_s)` the factors below were computed for (both 0: none yet).
+    cached_for: (f32, f32),
+    /// `1 − exp(−dt/τ_f)` for `cached_for` (one `expf` per change of the inputs instead of
+    /// per tick; the same value bit for bit).
+    cached_a: f32,
 }
 
 impl TorqueLead {
@@ -160,7 +165,11 @@ impl TorqueLead {
             self.low = torque_nm;
             return torque_nm;
         }
-        let a = 1.0 - libm::expf(-dt_s / filter_s);
+        if self.cached_for != (dt_s, filter_s) {
+            self.cached_for = (dt_s, filter_s);
+            self.cached_a = 1.0 - libm::expf(-dt_s / filter_s);
+        }
+        let a = self.cached_a;
         self.low += (torque_nm - self.low) * a;
         if !self.low.is_finite() {
             self.low = Vec3::ZERO;

@@ -10,21 +10,16 @@ use crate::constants::*;
 /// Förster's thrust per motor [N] at an effective PWM `pwm_eff` (0..≈65535); zero at 0.
 #[inline]
 pub fn thrust_from_pwm_n(pwm_eff: f32) -> f32 {
-    if pwm_eff > 0.0 {
-        (THRUST_FIT_A * pwm_eff + THRUST_FIT_B) * pwm_eff + THRUST_FIT_C
-    } else {
-        0.0
-    }
+    // Computed, then selected: no branch on the hot path (the same value).
+    let t = (THRUST_FIT_A * pwm_eff + THRUST_FIT_B) * pwm_eff + THRUST_FIT_C;
+    if pwm_eff > 0.0 { t } else { 0.0 }
 }
 
 /// Förster's rotor speed [rad/s] at an effective PWM; zero (stopped) at 0.
 #[inline]
 pub fn rotor_speed_rad_s(pwm_eff: f32) -> f32 {
-    if pwm_eff > 0.0 {
-        SPEED_FIT_A * pwm_eff + SPEED_FIT_B
-    } else {
-        0.0
-    }
+    let w = SPEED_FIT_A * pwm_eff + SPEED_FIT_B;
+    if pwm_eff > 0.0 { w } else { 0.0 }
 }
 
 /// Effective PWM the motor sees: the duty scaled by the loaded battery voltage against the fit's
