@@ -110,17 +110,56 @@ fn clamp3(v: Vec3, limit: f32) -> Vec3 {
     v.finite_or_zero().clamp_abs(Vec3::splat(limit))
 }
 
-/// A unit complex number `(re, im)` renormalised by one Newton step (it is unit to rounding).
-#[inline(always)]
-fn renorm(z: [f32; 2]) -> [f32; 2] {
-    let n2 = z[0] * z[0] + z[1] * z[1];
-    let k = 1.5 - 0.5 * n2;
-    [z[0] * k, z[1] * k]
+/// Four lanes, one per rotor M1..M4: each operation is the scalar one lane by lane (the same
+/// result bit for bit), written so that it compiles to one 4-wide vector operation.
+#[derive(Clone, Copy, Debug)]
+struct R4([f32; 4]);
+
+impl R4 {
+    #[inline(always)]
+    fn splat(x: f32) -> Self {
+        Self([x; 4])
+    }
 }
 
+impl core::ops::Add for R4 {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        Self(core::array::from_fn(|i| self.0[i] + o.0[i]))
+    }
+}
+
+impl core::ops::Sub for R4 {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
+        Self(core::array::from_fn(|i| self.0[i] - o.0[i]))
+    }
+}
+
+impl core::ops::Mul for R4 {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, o: Self) -> Self {
+        Self(core::array::from_fn(|i| self.0[i] * o.0[i]))
+    }
+}
+
+impl core::ops::Mul<f32> for R4 {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, k: f32) -> Self {
+        Self(self.0.map(|x| x * k))
+    }
+}
+
+/// Unit complex numbers `(re, im)`, lane by lane, renormalised by one Newton step (they are
+/// unit to rounding).
 #[inline(always)]
-fn cmul(a: [f32; 2], b: [f32; 2]) -> [f32; 2] {
-    [a[0] * b[0] - a[1] * b[1], a[0] * b[1] + a[1] * b[0]]
+fn renorm4(re: R4, im: R4) -> (R4, R4) {
+    let k = R4::splat(1.5) - (re * re + im * im) * 0.5;
+    (re * k, im * k)
 }
 
 /// `exp(i·x)` exactly.
@@ -191,45 +230,38 @@ impl ImuState {
     /// the sum runs M1..M4 from zero as before.
     #[inline]
     fn vibration(&mut self, env: &SensorEnv, motor_state: &[f32; 4]) -> Vec3 {
-        let w = motor_state.map(rotor_speed_rad_s);
-        let mut far = false;
-        let mut step = [0.0f32; 4];
-        for i in 0..4 {
-            let d = (w[i] - self.turn_speed_rad_s[i]) * env.tick_s;
-            step[i] = d;
-            let changed = d != 0.0;
-            far |= beyond_series(d);
-            // exp(i·d) by its series (error < d⁷/5040 < 1e-8 rad): no sin per tick.
-            let d2 = d * d;
-            let c = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0));
-            let s = d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0)));
-            let [re, im] = renorm(cmul([self.turn_re[i], self.turn_im[i]], [c, s]));
-            self.turn_re[i] = if changed { re } else { self.turn_re[i] };
-            self.turn_im[i] = if changed { im } else { self.turn_im[i] };
-            self.turn_speed_rad_s[i] = if changed {
-                w[i]
-            } else {
-                self.turn_speed_rad_s[i]
-            };
-        }
+        let w = R4(motor_state.map(rotor_speed_rad_s));
+        let step = (w - R4(self.turn_speed_rad_s)) * env.tick_s;
+        let far = step.0.iter().fold(false, |f, &d| f | beyond_series(d));
+        // exp(i·d) by its series (error < d⁷/5040 < 1e-8 rad): no sin per tick.
+        let d2 = step * step;
+        let c = R4::splat(1.0) - d2 * (R4::splat(0.5) - d2 * (1.0 / 24.0));
+        let s = step * (R4::splat(1.0) - d2 * (R4::splat(1.0 / 6.0) - d2 * (1.0 / 120.0)));
+        let (turn_re, turn_im) = (R4(self.turn_re), R4(self.turn_im));
+        let (re, im) = renorm4(turn_re * c - turn_im * s, turn_re * s + turn_im * c);
+        // Only rotors whose speed changed take the new step: a blend by bit masks, so that the
+        // series above stays one vector instead of a branch per rotor.
+        let keep: [u32; 4] = step.0.map(|d| if d != 0.0 { 0 } else { u32::MAX });
+        let blend = |new: R4, old: [f32; 4]| -> [f32; 4] {
+            core::array::from_fn(|i| {
+                f32::from_bits((new.0[i].to_bits() & !keep[i]) | (old[i].to_bits() & keep[i]))
+            })
+        };
+        self.turn_re = blend(re, self.turn_re);
+        self.turn_im = blend(im, self.turn_im);
+        self.turn_speed_rad_s = blend(w, self.turn_speed_rad_s);
         if far {
-            self.turn_exactly(env, &w, &step);
+            self.turn_exactly(env, &w.0, &step.0);
         }
-        let (mut x, mut y, mut z) = ([0.0f32; 4], [0.0f32; 4], [0.0f32; 4]);
-        for i in 0..4 {
-            let [re, im] = renorm(cmul(
-                [self.phase_re[i], self.phase_im[i]],
-                [self.turn_re[i], self.turn_im[i]],
-            ));
-            self.phase_re[i] = re;
-            self.phase_im[i] = im;
-            let a = env.vibration_per_w2 * w[i] * w[i];
-            let axy = a * VIBRATION_XY_SHARE;
-            x[i] = axy * re;
-            y[i] = axy * SPIN[i] * im;
-            z[i] = a * im;
-        }
-        let sum = |v: [f32; 4]| 0.0 + v[0] + v[1] + v[2] + v[3];
+        let (pr, pi) = (R4(self.phase_re), R4(self.phase_im));
+        let (tr, ti) = (R4(self.turn_re), R4(self.turn_im));
+        let (re, im) = renorm4(pr * tr - pi * ti, pr * ti + pi * tr);
+        self.phase_re = re.0;
+        self.phase_im = im.0;
+        let a = w * env.vibration_per_w2 * w;
+        let axy = a * VIBRATION_XY_SHARE;
+        let (x, y, z) = (axy * re, axy * R4(SPIN) * im, a * im);
+        let sum = |v: R4| 0.0 + v.0[0] + v.0[1] + v.0[2] + v.0[3];
         Vec3::new(sum(x), sum(y), sum(z))
     }
 
