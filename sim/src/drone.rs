@@ -9,7 +9,8 @@
 use crate::battery::Battery;
 use crate::config::{DroneSpawn, WorldConfig};
 use crate::constants::*;
-use crate::motor::{body_torque_arm_nm, lag_step, rotor_speed_rad_s, thrust_from_pwm_n};
+use crate::lanes::{R4, blend};
+use crate::motor::body_torque_arm_nm;
 use crate::noise::{Ziggurat, normals6};
 use crate::sensors::{ImuState, MocapState, SensorEnv};
 use crate::world::PlantTruth;
@@ -620,24 +621,21 @@ impl Drone {
     fn physics_step(&mut self, env: &Env, step: u64, ext_w: Vec3) {
         let dt = env.dt_s;
         let q = self.world_from_body;
-        // Motors: lag of the effective PWM, thrust and rotor speed from Förster's fits.
-        // The four motors side by side without branches (selects), so that they can go as one
-        // 4-wide vector; the speed sum runs M1..M4 from zero.
-        let mut thrust = [0.0f32; 4];
-        let mut speed = [0.0f32; 4];
-        for i in 0..4 {
-            let (state, target) = (self.motor_state[i], self.motor_target[i]);
-            // Asymmetric lag: τ_up while the rotor speeds up, τ_down while it slows.
-            let keep = if target > state {
-                self.keep_up
-            } else {
-                self.keep_down
-            };
-            let s = lag_step(state, target, keep);
-            self.motor_state[i] = s;
-            thrust[i] = self.thrust_gain[i] * thrust_from_pwm_n(s);
-            speed[i] = rotor_speed_rad_s(s);
-        }
+        // Motors: lag of the effective PWM, thrust and rotor speed from Förster's fits
+        // (`lag_step`, `thrust_from_pwm_n`, `rotor_speed_rad_s` lane by lane, as 4-wide vectors
+        // with blends instead of branches); the speed sum runs M1..M4 from zero.
+        let (state, target) = (R4(self.motor_state), R4(self.motor_target));
+        // Asymmetric lag: τ_up while the rotor speeds up, τ_down while it slows.
+        let speeding_up: [bool; 4] = core::array::from_fn(|i| target.0[i] > state.0[i]);
+        let keep = blend(speeding_up, R4::splat(self.keep_up), R4::splat(self.keep_down));
+        let s = target + (state - target) * keep;
+        let stopped: [bool; 4] = core::array::from_fn(|i| target.0[i] <= 0.0 && s.0[i] < 1.0);
+        let s = blend(stopped, R4::splat(0.0), s);
+        self.motor_state = s.0;
+        let running = s.0.map(|x| x > 0.0);
+        let fit = (s * THRUST_FIT_A + R4::splat(THRUST_FIT_B)) * s + R4::splat(THRUST_FIT_C);
+        let mut thrust = (R4(self.thrust_gain) * blend(running, fit, R4::splat(0.0))).0;
+        let speed = blend(running, s * SPEED_FIT_A + R4::splat(SPEED_FIT_B), R4::splat(0.0)).0;
         let speed_sum = 0.0 + speed[0] + speed[1] + speed[2] + speed[3];
         // Ground effect: only near a surface (the refresh keeps the surface height).
         if env.ground_effect && self.pos.z - self.ground_z_m < GROUND_EFFECT_MAX_HEIGHT_M {

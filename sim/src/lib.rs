@@ -70,6 +70,7 @@ mod broadphase;
 pub mod config;
 pub mod constants;
 mod drone;
+mod lanes;
 pub mod link_model;
 pub mod motor;
 mod noise;

@@ -9,6 +9,7 @@ use crate::config::{
     IMU_HISTORY_TICKS, MOCAP_QUEUE_CAPACITY, WorldConfig, hover_rotor_speed_rad_s,
 };
 use crate::constants::{ACCEL_RANGE_M_S2, GYRO_RANGE_RAD_S, VIBRATION_XY_SHARE};
+use crate::lanes::{R4, blend};
 use crate::link_model::{DelayLine, LinkModel, ceil_steps};
 use crate::motor::rotor_speed_rad_s;
 use crate::noise::{Ziggurat, normals6};
@@ -110,50 +111,6 @@ fn clamp3(v: Vec3, limit: f32) -> Vec3 {
     v.finite_or_zero().clamp_abs(Vec3::splat(limit))
 }
 
-/// Four lanes, one per rotor M1..M4: each operation is the scalar one lane by lane (the same
-/// result bit for bit), written so that it compiles to one 4-wide vector operation.
-#[derive(Clone, Copy, Debug)]
-struct R4([f32; 4]);
-
-impl R4 {
-    #[inline(always)]
-    fn splat(x: f32) -> Self {
-        Self([x; 4])
-    }
-}
-
-impl core::ops::Add for R4 {
-    type Output = Self;
-    #[inline(always)]
-    fn add(self, o: Self) -> Self {
-        Self(core::array::from_fn(|i| self.0[i] + o.0[i]))
-    }
-}
-
-impl core::ops::Sub for R4 {
-    type Output = Self;
-    #[inline(always)]
-    fn sub(self, o: Self) -> Self {
-        Self(core::array::from_fn(|i| self.0[i] - o.0[i]))
-    }
-}
-
-impl core::ops::Mul for R4 {
-    type Output = Self;
-    #[inline(always)]
-    fn mul(self, o: Self) -> Self {
-        Self(core::array::from_fn(|i| self.0[i] * o.0[i]))
-    }
-}
-
-impl core::ops::Mul<f32> for R4 {
-    type Output = Self;
-    #[inline(always)]
-    fn mul(self, k: f32) -> Self {
-        Self(self.0.map(|x| x * k))
-    }
-}
-
 /// Unit complex numbers `(re, im)`, lane by lane, renormalised by one Newton step (they are
 /// unit to rounding).
 #[inline(always)]
@@ -241,15 +198,10 @@ impl ImuState {
         let (re, im) = renorm4(turn_re * c - turn_im * s, turn_re * s + turn_im * c);
         // Only rotors whose speed changed take the new step: a blend by bit masks, so that the
         // series above stays one vector instead of a branch per rotor.
-        let keep: [u32; 4] = step.0.map(|d| if d != 0.0 { 0 } else { u32::MAX });
-        let blend = |new: R4, old: [f32; 4]| -> [f32; 4] {
-            core::array::from_fn(|i| {
-                f32::from_bits((new.0[i].to_bits() & !keep[i]) | (old[i].to_bits() & keep[i]))
-            })
-        };
-        self.turn_re = blend(re, self.turn_re);
-        self.turn_im = blend(im, self.turn_im);
-        self.turn_speed_rad_s = blend(w, self.turn_speed_rad_s);
+        let changed = step.0.map(|d| d != 0.0);
+        self.turn_re = blend(changed, re, R4(self.turn_re)).0;
+        self.turn_im = blend(changed, im, R4(self.turn_im)).0;
+        self.turn_speed_rad_s = blend(changed, w, R4(self.turn_speed_rad_s)).0;
         if far {
             self.turn_exactly(env, &w.0, &step.0);
         }

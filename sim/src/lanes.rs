@@ -1,0 +1,59 @@
+//! Four `f32` lanes, one per rotor M1..M4, for the per-rotor models (motor lag, vibration): each
+//! operation is the scalar one lane by lane, so the result is the same bit for bit, but it is
+//! written so that the compiler emits one 4-wide vector operation instead of four scalar ones
+//! (and [`blend`] instead of a branch per rotor).
+
+/// Four lanes, one per rotor M1..M4: each operation is the scalar one lane by lane (the same
+/// result bit for bit), written so that it compiles to one 4-wide vector operation.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct R4(pub [f32; 4]);
+
+impl R4 {
+    /// All four lanes `x`.
+    #[inline(always)]
+    pub fn splat(x: f32) -> Self {
+        Self([x; 4])
+    }
+}
+
+impl core::ops::Add for R4 {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        Self(core::array::from_fn(|i| self.0[i] + o.0[i]))
+    }
+}
+
+impl core::ops::Sub for R4 {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
+        Self(core::array::from_fn(|i| self.0[i] - o.0[i]))
+    }
+}
+
+impl core::ops::Mul for R4 {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, o: Self) -> Self {
+        Self(core::array::from_fn(|i| self.0[i] * o.0[i]))
+    }
+}
+
+impl core::ops::Mul<f32> for R4 {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, k: f32) -> Self {
+        Self(self.0.map(|x| x * k))
+    }
+}
+
+/// Lane by lane `if take[i] { new[i] } else { old[i] }`, as a blend by bit masks: both sides are
+/// computed, so the compiler cannot turn it into a branch per lane.
+#[inline(always)]
+pub(crate) fn blend(take: [bool; 4], new: R4, old: R4) -> R4 {
+    R4(core::array::from_fn(|i| {
+        let m = 0u32.wrapping_sub(u32::from(take[i]));
+        f32::from_bits((new.0[i].to_bits() & m) | (old.0[i].to_bits() & !m))
+    }))
+}
