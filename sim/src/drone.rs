@@ -9,7 +9,7 @@
 use crate::battery::Battery;
 use crate::config::{DroneSpawn, WorldConfig};
 use crate::constants::*;
-use crate::lanes::{R4, blend};
+use crate::lanes::{M4, R4, blend};
 use crate::motor::body_torque_arm_nm;
 use crate::noise::{Ziggurat, normals6};
 use crate::sensors::{ImuState, MocapState, SensorEnv};
@@ -626,13 +626,13 @@ impl Drone {
         // with blends instead of branches); the speed sum runs M1..M4 from zero.
         let (state, target) = (R4(self.motor_state), R4(self.motor_target));
         // Asymmetric lag: τ_up while the rotor speeds up, τ_down while it slows.
-        let speeding_up: [bool; 4] = core::array::from_fn(|i| target.0[i] > state.0[i]);
+        let speeding_up = M4::from_fn(|i| target.0[i] > state.0[i]);
         let keep = blend(speeding_up, R4::splat(self.keep_up), R4::splat(self.keep_down));
         let s = target + (state - target) * keep;
-        let stopped: [bool; 4] = core::array::from_fn(|i| target.0[i] <= 0.0 && s.0[i] < 1.0);
+        let stopped = M4::from_fn(|i| target.0[i] <= 0.0) & M4::from_fn(|i| s.0[i] < 1.0);
         let s = blend(stopped, R4::splat(0.0), s);
         self.motor_state = s.0;
-        let running = s.0.map(|x| x > 0.0);
+        let running = M4::from_fn(|i| s.0[i] > 0.0);
         let fit = (s * THRUST_FIT_A + R4::splat(THRUST_FIT_B)) * s + R4::splat(THRUST_FIT_C);
         let mut thrust = (R4(self.thrust_gain) * blend(running, fit, R4::splat(0.0))).0;
         let speed = blend(running, s * SPEED_FIT_A + R4::splat(SPEED_FIT_B), R4::splat(0.0)).0;

@@ -48,12 +48,32 @@ impl core::ops::Mul<f32> for R4 {
     }
 }
 
+/// A lane mask: all ones where a condition holds, zero elsewhere (what a vector compare gives).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct M4(pub [u32; 4]);
+
+impl M4 {
+    /// The mask of `cond(i)` for each lane `i`.
+    #[inline(always)]
+    pub fn from_fn(cond: impl Fn(usize) -> bool) -> Self {
+        Self(core::array::from_fn(|i| if cond(i) { u32::MAX } else { 0 }))
+    }
+}
+
+impl core::ops::BitAnd for M4 {
+    type Output = Self;
+    #[inline(always)]
+    fn bitand(self, o: Self) -> Self {
+        Self(core::array::from_fn(|i| self.0[i] & o.0[i]))
+    }
+}
+
 /// Lane by lane `if take[i] { new[i] } else { old[i] }`, as a blend by bit masks: both sides are
 /// computed, so the compiler cannot turn it into a branch per lane.
 #[inline(always)]
-pub(crate) fn blend(take: [bool; 4], new: R4, old: R4) -> R4 {
+pub(crate) fn blend(take: M4, new: R4, old: R4) -> R4 {
     R4(core::array::from_fn(|i| {
-        let m = 0u32.wrapping_sub(u32::from(take[i]));
+        let m = take.0[i];
         f32::from_bits((new.0[i].to_bits() & m) | (old.0[i].to_bits() & !m))
     }))
 }

@@ -9,7 +9,7 @@ use crate::config::{
     IMU_HISTORY_TICKS, MOCAP_QUEUE_CAPACITY, WorldConfig, hover_rotor_speed_rad_s,
 };
 use crate::constants::{ACCEL_RANGE_M_S2, GYRO_RANGE_RAD_S, VIBRATION_XY_SHARE};
-use crate::lanes::{R4, blend};
+use crate::lanes::{M4, R4, blend};
 use crate::link_model::{DelayLine, LinkModel, ceil_steps};
 use crate::motor::rotor_speed_rad_s;
 use crate::noise::{Ziggurat, normals6};
@@ -198,7 +198,7 @@ impl ImuState {
         let (re, im) = renorm4(turn_re * c - turn_im * s, turn_re * s + turn_im * c);
         // Only rotors whose speed changed take the new step: a blend by bit masks, so that the
         // series above stays one vector instead of a branch per rotor.
-        let changed = step.0.map(|d| d != 0.0);
+        let changed = M4::from_fn(|i| step.0[i] != 0.0);
         self.turn_re = blend(changed, re, R4(self.turn_re)).0;
         self.turn_im = blend(changed, im, R4(self.turn_im)).0;
         self.turn_speed_rad_s = blend(changed, w, R4(self.turn_speed_rad_s)).0;
