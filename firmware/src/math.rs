@@ -90,7 +90,8 @@ impl Vec3 {
     /// `true` when every component is finite.
     #[inline]
     pub fn is_finite(self) -> bool {
-        self.x.is_finite() && self.y.is_finite() && self.z.is_finite()
+        // `&`, not `&&`: three tests without branches (the same answer).
+        self.x.is_finite() & self.y.is_finite() & self.z.is_finite()
     }
     /// Component-wise clamp to `[-limit, limit]` (NaN components stay NaN).
     #[inline]
@@ -297,7 +298,8 @@ impl Quat {
     /// `true` when every component is finite.
     #[inline]
     pub fn is_finite(self) -> bool {
-        self.w.is_finite() && self.x.is_finite() && self.y.is_finite() && self.z.is_finite()
+        // `&`, not `&&`: four tests without branches (the same answer).
+        self.w.is_finite() & self.x.is_finite() & self.y.is_finite() & self.z.is_finite()
     }
     /// The same rotation with a non-negative scalar part (`q ≡ −q`).
     #[inline]
