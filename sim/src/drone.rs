@@ -627,7 +627,11 @@ impl Drone {
         let (state, target) = (R4(self.motor_state), R4(self.motor_target));
         // Asymmetric lag: τ_up while the rotor speeds up, τ_down while it slows.
         let speeding_up = M4::from_fn(|i| target.0[i] > state.0[i]);
-        let keep = blend(speeding_up, R4::splat(self.keep_up), R4::splat(self.keep_down));
+        let keep = blend(
+            speeding_up,
+            R4::splat(self.keep_up),
+            R4::splat(self.keep_down),
+        );
         let s = target + (state - target) * keep;
         let stopped = M4::from_fn(|i| target.0[i] <= 0.0) & M4::from_fn(|i| s.0[i] < 1.0);
         let s = blend(stopped, R4::splat(0.0), s);
@@ -635,7 +639,12 @@ impl Drone {
         let running = M4::from_fn(|i| s.0[i] > 0.0);
         let fit = (s * THRUST_FIT_A + R4::splat(THRUST_FIT_B)) * s + R4::splat(THRUST_FIT_C);
         let mut thrust = (R4(self.thrust_gain) * blend(running, fit, R4::splat(0.0))).0;
-        let speed = blend(running, s * SPEED_FIT_A + R4::splat(SPEED_FIT_B), R4::splat(0.0)).0;
+        let speed = blend(
+            running,
+            s * SPEED_FIT_A + R4::splat(SPEED_FIT_B),
+            R4::splat(0.0),
+        )
+        .0;
         let speed_sum = 0.0 + speed[0] + speed[1] + speed[2] + speed[3];
         // Ground effect: only near a surface (the refresh keeps the surface height).
         if env.ground_effect && self.pos.z - self.ground_z_m < GROUND_EFFECT_MAX_HEIGHT_M {

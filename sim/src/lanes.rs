@@ -77,3 +77,34 @@ pub(crate) fn blend(take: M4, new: R4, old: R4) -> R4 {
         f32::from_bits((new.0[i].to_bits() & m) | (old.0[i].to_bits() & !m))
     }))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lanes_compute_the_scalar_operations_bit_for_bit() {
+        let a = R4([1.5, -0.0, f32::NAN, 3.0e-39]);
+        let b = R4([0.1, 0.0, 2.0, -7.25]);
+        let k = 0.3f32;
+        for i in 0..4 {
+            let (x, y) = (a.0[i], b.0[i]);
+            assert_eq!((a + b).0[i].to_bits(), (x + y).to_bits());
+            assert_eq!((a - b).0[i].to_bits(), (x - y).to_bits());
+            assert_eq!((a * b).0[i].to_bits(), (x * y).to_bits());
+            assert_eq!((a * k).0[i].to_bits(), (x * k).to_bits());
+        }
+    }
+
+    #[test]
+    fn blend_takes_new_where_the_mask_holds() {
+        let new = R4([1.0, 2.0, -0.0, f32::NAN]);
+        let old = R4([10.0, 20.0, 0.0, 40.0]);
+        let take = M4::from_fn(|i| i % 2 == 0);
+        let got = blend(take, new, old).0.map(f32::to_bits);
+        assert_eq!(got, [1.0f32, 20.0, -0.0, 40.0].map(f32::to_bits));
+        let both = M4::from_fn(|i| i < 3) & M4::from_fn(|i| i > 0);
+        let got = blend(both, new, old).0.map(f32::to_bits);
+        assert_eq!(got, [10.0f32, 2.0, -0.0, 40.0].map(f32::to_bits));
+    }
+}
