@@ -71,6 +71,7 @@ pub mod config;
 pub mod constants;
 mod drone;
 pub mod flight_computer;
+mod lanes;
 pub mod link_model;
 pub mod motor;
 mod noise;
