@@ -56,6 +56,90 @@ pub(crate) struct Estimator {
     /// Poses dropped by the gate in a row; after [`GATE_MAX_REJECTS`] the next is accepted
     /// whatever it says (the drone really is elsewhere, or the gate lost track).
     gate_rejects: u32,
+    /// Where the gate's prediction starts [m]: the last accepted pose, or the inertial
+    /// predictor's position (see [`Estimator::set_gate_anchor`]).
+    gate_anchor_m: Vec3,
+    /// Ticks since [`Estimator::gate_anchor_m`] was set.
+    gate_anchor_ticks: u32,
+    /// Beyond the paper (`pos.gapInertial`): position and velocity dead-reckoned from the
+    /// accelerometer between poses.
+    pub inertial: InertialPredictor,
+}
+
+/// Beyond the paper (`pos.gapInertial`): a third-order complementary filter of position,
+/// velocity and accelerometer bias, run at the position rate in the mocap frame. It integrates
+/// the accelerometer (rotated by the AHRS, gravity removed, its learnt bias subtracted) and is
+/// pulled towards each accepted pose; its error dynamics are `(s + ω)³` with `ω` the
+/// bandwidth. Through a mocap dropout it goes on integrating the accelerometer alone, which
+/// is what an inertial navigation filter (PX4's EKF2, the Crazyflie's Kalman filter) does
+/// between position fixes: the measurement filter is then fed a position that follows the
+/// drone's real acceleration instead of a constant-velocity extrapolation with the Λ filter's
+/// lagging rate (which, mid-step, under-estimates the speed by `3a/Λ`: 0.6 m/s at 5.7 m/s²).
+/// The bias state absorbs the accelerometer offset, the AHRS tilt error and a mocap frame
+/// tilted against gravity (all slow), so the prediction does not drift while hovering.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct InertialPredictor {
+    /// Predicted position [m] (mocap frame, in the time base of the pose stream).
+    pub position_m: Vec3,
+    /// Predicted velocity [m/s].
+    pub velocity_m_s: Vec3,
+    /// Learnt bias of the world-frame acceleration from the accelerometer [m/s²].
+    pub accel_bias_m_s2: Vec3,
+    /// Started from a pose.
+    pub initialised: bool,
+}
+
+/// Largest accelerometer bias the inertial predictor may learn, per axis [m/s²] (a 10° error
+/// between the AHRS and the mocap frame against gravity is 1.7 m/s²).
+const INERTIAL_BIAS_LIMIT_M_S2: f32 = 2.0;
+
+impl InertialPredictor {
+    /// One update of `dt_s` [s] with bandwidth `bandwidth_rad_s` [rad/s]: integrate the mean
+    /// world-frame specific force `specific_force_world_m_s2` [m/s²] of the period, then, when a
+    /// pose was accepted during it, `pose = Some((position [m], age [s]))`, correct towards it
+    /// (the pose brought forward over its age with the predicted velocity). Starts at the first
+    /// pose, at rest. Non-finite inputs are skipped; a non-finite state restarts it.
+    pub fn update(
+        &mut self,
+        specific_force_world_m_s2: Vec3,
+        pose: Option<(Vec3, f32)>,
+        bandwidth_rad_s: f32,
+        dt_s: f32,
+    ) {
+        if !self.initialised {
+            if let Some((p, _)) = pose.filter(|(p, _)| p.is_finite()) {
+                *self = Self {
+                    position_m: p,
+                    initialised: true,
+                    ..Self::default()
+                };
+            }
+            return;
+        }
+        let mut a = specific_force_world_m_s2 - Vec3::Z * GRAVITY_M_S2 - self.accel_bias_m_s2;
+        if !a.is_finite() {
+            a = Vec3::ZERO;
+        }
+        self.position_m += self.velocity_m_s * dt_s + a * (0.5 * dt_s * dt_s);
+        self.velocity_m_s += a * dt_s;
+        if let Some((y, age_s)) = pose
+            && y.is_finite()
+            && age_s.is_finite()
+        {
+            let w = bandwidth_rad_s.max(0.0);
+            let e = y + self.velocity_m_s * age_s - self.position_m;
+            self.position_m += e * (3.0 * w * dt_s);
+            self.velocity_m_s += e * (3.0 * w * w * dt_s);
+            self.accel_bias_m_s2 = (self.accel_bias_m_s2 - e * (w * w * w * dt_s))
+                .clamp_abs(Vec3::splat(INERTIAL_BIAS_LIMIT_M_S2));
+        }
+        if !(self.position_m.is_finite()
+            && self.velocity_m_s.is_finite()
+            && self.accel_bias_m_s2.is_finite())
+        {
+            *self = Self::default();
+        }
+    }
 }
 
 /// Consecutive poses the outlier gate may drop before it accepts one anyway.
@@ -81,6 +165,9 @@ impl Estimator {
             outlier_gate_m: 0.0,
             gate_velocity_m_s: Vec3::ZERO,
             gate_rejects: 0,
+            gate_anchor_m: Vec3::ZERO,
+            gate_anchor_ticks: 0,
+            inertial: InertialPredictor::default(),
         }
     }
 
@@ -91,7 +178,7 @@ impl Estimator {
             return false;
         }
         let v = self.gate_velocity_m_s.finite_or_zero();
-        let predicted = self.pose_position_m + v * (self.pose_age_ticks as f32 * dt_s);
+        let predicted = self.gate_anchor_m + v * (self.gate_anchor_ticks as f32 * dt_s);
         let off = (position_m - predicted).norm();
         if off > self.outlier_gate_m && self.gate_rejects < GATE_MAX_REJECTS {
             self.gate_rejects += 1;
@@ -99,6 +186,16 @@ impl Estimator {
         } else {
             self.gate_rejects = 0;
             false
+        }
+    }
+
+    /// Moves the outlier gate's prediction start to `position_m` [m], now: the gate then
+    /// predicts `position_m` plus [`Estimator::gate_velocity_m_s`] times the ticks since. Each
+    /// accepted pose sets it back to that pose.
+    pub fn set_gate_anchor(&mut self, position_m: Vec3) {
+        if position_m.is_finite() {
+            self.gate_anchor_m = position_m;
+            self.gate_anchor_ticks = 0;
         }
     }
 
@@ -152,11 +249,13 @@ impl Estimator {
                     self.pose_position_m = pose.position_m;
                     self.pose_age_ticks = 0;
                     self.has_pose = true;
+                    self.gate_anchor_m = pose.position_m;
+                    self.gate_anchor_ticks = 0;
                 } else {
-                    self.pose_age_ticks = self.pose_age_ticks.saturating_add(1);
+                    self.age_one_tick();
                 }
             }
-            _ => self.pose_age_ticks = self.pose_age_ticks.saturating_add(1),
+            _ => self.age_one_tick(),
         }
         self.ahrs.update(
             self.gyro_filtered,
@@ -174,6 +273,12 @@ impl Estimator {
             self.sum_thrust_world_n += q.z_axis() * modelled_thrust_n;
             self.sum_count += 1;
         }
+    }
+
+    /// No pose accepted this tick: the pose and the gate's anchor age by one tick.
+    fn age_one_tick(&mut self) {
+        self.pose_age_ticks = self.pose_age_ticks.saturating_add(1);
+        self.gate_anchor_ticks = self.gate_anchor_ticks.saturating_add(1);
     }
 
     /// The battery voltage the PWM compensation uses (it sags with the current).
@@ -354,5 +459,101 @@ mod tests {
         assert!((m.specific_force_world_m_s2.z - GRAVITY_M_S2).abs() < 1e-4);
         assert_eq!(e.mean_specific_force_world, m.specific_force_world_m_s2);
         assert_eq!(e.take_means(), None, "the period restarts");
+    }
+
+    /// A drone accelerating along x at the shape of a 1 m step through the Λ = 5 setpoint
+    /// filter (peak 5.8 m/s²), seen by an accelerometer with a 0.3 m/s² bias along x and
+    /// poses at 100 Hz, except for 0.2 s from the peak acceleration on.
+    #[test]
+    fn the_inertial_predictor_follows_an_accelerating_drone_through_a_pose_gap() {
+        let (dt, lambda) = (0.01f32, 5.0f32);
+        // The step's closed form: p = 1 − e^{−Λt}(1 + Λt + (Λt)²/2), a = Λ³ e^{−Λt}(t − Λt²/2).
+        let p_at = |t: f32| {
+            let x = lambda * t;
+            1.0 - libm::expf(-x) * (1.0 + x + 0.5 * x * x)
+        };
+        let a_at = |t: f32| {
+            lambda * lambda * lambda * libm::expf(-lambda * t) * (t - 0.5 * lambda * t * t)
+        };
+        let bias = Vec3::new(0.3, 0.0, 0.0);
+        let mut f = InertialPredictor::default();
+        // At rest for 3 s: the bias is learnt.
+        for _ in 0..300 {
+            f.update(
+                Vec3::Z * GRAVITY_M_S2 + bias,
+                Some((Vec3::ZERO, 0.0)),
+                10.0,
+                dt,
+            );
+        }
+        assert!((f.accel_bias_m_s2 - bias).norm() < 0.01, "{f:?}");
+        let (gap_from, gap_to) = (0.12f32, 0.32f32);
+        let mut constant_velocity = (Vec3::ZERO, Vec3::ZERO);
+        let mut worst = 0.0f32;
+        for k in 1..=100 {
+            let t = k as f32 * dt;
+            let a = Vec3::X * a_at(t - 0.5 * dt);
+            let in_gap = (gap_from..gap_to).contains(&t);
+            let pose = (!in_gap).then(|| (Vec3::X * p_at(t), 0.0));
+            if in_gap && constant_velocity.1 == Vec3::ZERO {
+                constant_velocity = (f.position_m, f.velocity_m_s);
+            }
+            f.update(Vec3::Z * GRAVITY_M_S2 + bias + a, pose, 10.0, dt);
+            if in_gap {
+                worst = worst.max((f.position_m.x - p_at(t)).abs());
+            }
+        }
+        assert!(worst < 0.005, "dead-reckoned error {worst} m over the gap");
+        // A constant-velocity extrapolation from the gap's start falls far behind.
+        let (p0, v0) = constant_velocity;
+        let cv = p0.x + v0.x * (gap_to - gap_from);
+        assert!(p_at(gap_to) - cv > 0.1, "{cv} against {}", p_at(gap_to));
+    }
+
+    #[test]
+    fn the_inertial_predictor_starts_at_a_pose_and_survives_garbage() {
+        let mut f = InertialPredictor::default();
+        f.update(Vec3::Z * GRAVITY_M_S2, None, 10.0, 0.01);
+        assert!(!f.initialised, "no pose yet");
+        let here = Vec3::new(1.0, 2.0, 0.5);
+        f.update(Vec3::splat(f32::NAN), Some((here, 0.0)), 10.0, 0.01);
+        assert!(f.initialised && f.position_m == here && f.velocity_m_s == Vec3::ZERO);
+        for bad in [f32::NAN, f32::INFINITY, 1e30] {
+            f.update(Vec3::splat(bad), Some((Vec3::splat(bad), bad)), 10.0, 0.01);
+            f.update(Vec3::splat(bad), None, 10.0, 0.01);
+            assert!(f.position_m.is_finite() && f.velocity_m_s.is_finite());
+            assert!(f.accel_bias_m_s2.norm() <= 2.0 * 3f32.sqrt());
+        }
+    }
+
+    #[test]
+    fn the_outlier_gate_predicts_from_its_anchor() {
+        let mut e = Estimator::new(80.0, 0.002);
+        e.outlier_gate_m = 0.02;
+        let at = |x: f32| {
+            resting(Some(MocapPose {
+                position_m: Vec3::new(x, 0.0, 0.5),
+                mocap_from_marker: Quat::IDENTITY,
+            }))
+        };
+        e.sense(&at(0.0), &gains(), None, 1000.0, 0.0, 0.002);
+        // The inertial predictor says the drone is 0.1 m further: a pose there is accepted,
+        // one at the last pose is dropped.
+        e.set_gate_anchor(Vec3::new(0.1, 0.0, 0.5));
+        e.sense(&at(0.0), &gains(), None, 1000.0, 0.0, 0.002);
+        assert_eq!(e.pose_age_ticks, 1, "dropped as an outlier");
+        e.sense(&at(0.1), &gains(), None, 1000.0, 0.0, 0.002);
+        assert_eq!((e.pose_age_ticks, e.pose_position_m.x), (0, 0.1));
+        // The accepted pose is the anchor again, moved on with the gate's velocity: one tick
+        // at 10 m/s puts it at 0.12 m, where a pose at 0.125 m fits (and would not without
+        // the velocity).
+        e.gate_velocity_m_s = Vec3::new(10.0, 0.0, 0.0);
+        e.sense(&resting(None), &gains(), None, 1000.0, 0.0, 0.002);
+        e.sense(&at(0.125), &gains(), None, 1000.0, 0.0, 0.002);
+        assert_eq!(e.pose_age_ticks, 0, "accepted");
+        e.gate_velocity_m_s = Vec3::ZERO;
+        e.sense(&resting(None), &gains(), None, 1000.0, 0.0, 0.002);
+        e.sense(&at(0.15), &gains(), None, 1000.0, 0.0, 0.002);
+        assert_eq!(e.pose_age_ticks, 2, "0.025 m off a still anchor: dropped");
     }
 }

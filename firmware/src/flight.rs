@@ -439,6 +439,15 @@ impl Firmware {
                 self.thrust_rate_n_s = 0.0;
             }
         }
+        if p.pos_gap_inertial > 0.0 {
+            // Runs on the ground too: the accelerometer bias is learnt before take-off.
+            let e = &mut self.estimator;
+            let pose = (e.has_pose && e.pose_age_ticks < POSITION_DIVIDER)
+                .then(|| (e.pose_position_m, e.pose_age_ticks as f32 * DT_ATT_S));
+            let specific_force = e.mean_specific_force_world;
+            e.inertial
+                .update(specific_force, pose, p.pos_gap_inertial, DT_POS_S);
+        }
         if !self.supervisor.state.motors_enabled() {
             self.thrust_n = 0.0;
             self.estimator.outlier_gate_m = 0.0;
@@ -599,15 +608,30 @@ impl Firmware {
         if integrate && p.pos_mass_adapt > 0.0 {
             self.position.adapt_mass(p.pos_mass_adapt, &gains, DT_POS_S);
         }
-        // The outlier gate extrapolates with the filter's rate, which only tracking keeps fresh.
+        // The outlier gate extrapolates with the filter's rate, which only tracking keeps fresh,
+        // or, with the inertial predictor, from its position and velocity.
         self.estimator.outlier_gate_m = p.pos_outlier_gate_m;
-        self.estimator.gate_velocity_m_s = self.position.measurement.rate;
-        let measured = self.estimator.pose_input_m(
-            self.position.measurement.rate,
-            p.pos_gap_predict > 0.5,
-            secs_to_ticks(p.pose_timeout_s),
-            DT_ATT_S,
-        );
+        let inertial = p.pos_gap_inertial > 0.0 && self.estimator.inertial.initialised;
+        let measured = if inertial {
+            let predicted = self.estimator.inertial;
+            self.estimator.gate_velocity_m_s = predicted.velocity_m_s;
+            self.estimator.set_gate_anchor(predicted.position_m);
+            // Through a gap the filter follows the dead-reckoned position; a pose of this tick
+            // goes in as it is.
+            if self.estimator.pose_age_ticks == 0 {
+                self.estimator.pose_position_m
+            } else {
+                predicted.position_m
+            }
+        } else {
+            self.estimator.gate_velocity_m_s = self.position.measurement.rate;
+            self.estimator.pose_input_m(
+                self.position.measurement.rate,
+                p.pos_gap_predict > 0.5,
+                secs_to_ticks(p.pose_timeout_s),
+                DT_ATT_S,
+            )
+        };
         let f = self
             .position
             .update(raw + lead, measured, integrate, &gains, DT_POS_S);

@@ -147,6 +147,7 @@ param_table! {
     pos_outlier_gate_m: "pos.outlierGate" ["m"] (0.0, 1.0) = 0.0, "Drop a pose further than this from the last one extrapolated with the filter rate, at most 4 in a row (0 = paper: accept every pose).";
     collision_lag_s: "sm.collLagTau" ["s"] (0.0, 0.2) = 0.0, "Motor-lag uncertainty: collision detection discounts up to this times the low-passed modelled thrust rate along the thrust axis (0 = paper).";
     collision_vertical_margin_n: "sm.collVertMargin" ["N"] (0.0, 1.0) = 0.0, "Collision detection discounts up to this much of the vertical band-passed force (downwash of a drone above; 0 = paper).";
+    pos_gap_inertial: "pos.gapInertial" ["rad/s"] (0.0, 50.0) = 0.0, "Bandwidth of the inertial predictor (position, velocity and accelerometer bias, pulled towards each pose) that feeds the measurement filter through pose gaps instead of the constant-velocity extrapolation of pos.gapPredict (0 = off, the paper).";
 }
 
 impl Params {
@@ -197,7 +198,11 @@ impl Params {
     /// - the torque-disturbance estimate bounded at 1 mN·m (twice the largest physical one);
     /// - collision detection that discounts what a motor-lag error (±35 ms) can fake along the
     ///   thrust axis, and 0.02 N of vertical force (downwash of a drone above), with the
-    ///   threshold at 0.017 N instead of 0.015 N (the residual model error of the plant spread).
+    ///   threshold at 0.017 N instead of 0.015 N (the residual model error of the plant spread);
+    /// - an inertial predictor (`pos.gapInertial`, 10 rad/s): through a mocap gap the
+    ///   measurement filter follows the position dead-reckoned from the accelerometer instead
+    ///   of the last pose extrapolated with the filter's lagging rate (a 172 ms dropout in the
+    ///   middle of a 1 m step otherwise reads as 22 cm of lag and the drone overshoots by 18 %).
     pub fn full() -> Self {
         Self {
             att_prefilter_mode: 1.0,
@@ -221,6 +226,7 @@ impl Params {
             collision_lag_s: 0.035,
             collision_vertical_margin_n: 0.02,
             collision_force_n: 0.017,
+            pos_gap_inertial: 10.0,
             ..Self::default()
         }
     }

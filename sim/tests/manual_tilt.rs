@@ -143,7 +143,7 @@ fn print_peak_tilt_against_dropouts() {
 /// The manual stick profile on one drone (seed 1, no random dropouts), with the mocap forced
 /// dark for `occlude_s` [s] from 2.5 s into the sticks (full forward stick: the fastest streamed
 /// motion); returns the peak tilt [deg] from the start of that dropout to 0.5 s after its end.
-fn forced_dropout_peak_deg(gap_predict: bool, occlude_s: f64) -> f32 {
+fn forced_dropout_peak_deg(gap_predict: bool, gap_inertial: bool, occlude_s: f64) -> f32 {
     let mut wc = WorldConfig {
         seed: 1,
         ..WorldConfig::default()
@@ -151,6 +151,9 @@ fn forced_dropout_peak_deg(gap_predict: bool, occlude_s: f64) -> f32 {
     wc.mocap.dropout_rate_hz = 0.0;
     let mut params = Controller::Full.params();
     params.pos_gap_predict = if gap_predict { 1.0 } else { 0.0 };
+    if !gap_inertial {
+        params.pos_gap_inertial = 0.0;
+    }
     let mut w = World::new(wc, &[DroneSpawn::on_ground(0.0, 0.0).with_params(params)])
         .expect("valid world");
     w.run_for(0.5);
@@ -194,14 +197,21 @@ fn forced_dropout_peak_deg(gap_predict: bool, occlude_s: f64) -> f32 {
 /// An 80 ms mocap dropout during the fastest streamed motion: with the held pose (the paper)
 /// the measurement filter's input stalls and then jumps, and the lag compensation turns the
 /// jump into a tilt spike; with the pose extrapolated through the gap (`pos.gapPredict`) the
-/// peak stays near the same flight's without a dropout.
+/// peak stays near the same flight's without a dropout, and so it does with the position
+/// dead-reckoned from the accelerometer (`pos.gapInertial`, the `full` preset).
 #[test]
 fn mocap_dropouts_in_manual_flight_give_no_tilt_spike() {
-    let reference = forced_dropout_peak_deg(true, 0.0);
-    let predicted = forced_dropout_peak_deg(true, 0.08);
-    let held = forced_dropout_peak_deg(false, 0.08);
+    let reference = forced_dropout_peak_deg(true, true, 0.0);
+    let inertial = forced_dropout_peak_deg(true, true, 0.08);
+    let predicted = forced_dropout_peak_deg(true, false, 0.08);
+    let held = forced_dropout_peak_deg(false, false, 0.08);
     println!(
-        "peak tilt: no dropout {reference:.1}°, extrapolated {predicted:.1}°, held {held:.1}°"
+        "peak tilt: no dropout {reference:.1}°, inertial {inertial:.1}°, extrapolated \
+         {predicted:.1}°, held {held:.1}°"
+    );
+    assert!(
+        inertial < reference + 3.0,
+        "inertial prediction: {inertial:.1}° against {reference:.1}° without the dropout"
     );
     assert!(
         predicted < reference + 3.0,
