@@ -22,11 +22,12 @@ fn hover_full_stays_within_one_centimetre() {
     }
 }
 
-/// Seeds whose step overshoots more than 10 %, a known failure of the target (BENCHMARKS.md):
-/// seed 7's first drone is under-powered (36.8 g, propellers at 0.88–1.01 of the thrust fit,
-/// 44 ms motors) and saturates its motors when it brakes at the end of a 1 m step (18 %).
-/// The test fails if this list is wrong in either direction, so a fix shows here.
-const STEP_OVERSHOOT_KNOWN_FAILURES: [u64; 1] = [7];
+/// Seeds whose step overshoots more than 10 %, known failures of the target (BENCHMARKS.md):
+/// none. Seed 7's first drone used to overshoot by 18 %: a 172 ms mocap dropout while it
+/// accelerated into a step, through which the pose was extrapolated with the measurement
+/// filter's lagging rate (`sim/tests/step_dropout.rs`); the inertial predictor
+/// (`pos.gapInertial`) fixed it. The test fails if this list is wrong in either direction.
+const STEP_OVERSHOOT_KNOWN_FAILURES: [u64; 0] = [];
 
 #[test]
 fn step_full_beats_the_paper_without_overshoot() {
