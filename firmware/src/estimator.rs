@@ -72,9 +72,11 @@ pub(crate) struct Estimator {
 /// pulled towards each accepted pose; its error dynamics are `(s + ω)³` with `ω` the
 /// bandwidth. Through a mocap dropout it goes on integrating the accelerometer alone, which
 /// is what an inertial navigation filter (PX4's EKF2, the Crazyflie's Kalman filter) does
-/// between position fixes: the measurement filter is then fed a position that follows the
-/// drone's real acceleration instead of a constant-velocity extrapolation with the Λ filter's
-/// lagging rate (which, mid-step, under-estimates the speed by `3a/Λ`: 0.6 m/s at 5.7 m/s²).
+/// between position fixes. Between poses the measurement filter is fed the last pose carried
+/// forward with this velocity and the accelerometer ([`InertialPredictor::carried_pose_m`]),
+/// which follows the drone's real acceleration, instead of a constant-velocity extrapolation
+/// with the Λ filter's lagging rate (which, mid-step, under-estimates the speed by `3a/Λ`:
+/// 0.6 m/s at 5.7 m/s²).
 /// The bias state absorbs the accelerometer offset, the AHRS tilt error and a mocap frame
 /// tilted against gravity (all slow), so the prediction does not drift while hovering.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -85,6 +87,11 @@ pub struct InertialPredictor {
     pub velocity_m_s: Vec3,
     /// Learnt bias of the world-frame acceleration from the accelerometer [m/s²].
     pub accel_bias_m_s2: Vec3,
+    /// The last accepted pose carried forward to now with the predicted motion [m]: what the
+    /// measurement filter is fed between poses. Anchored at each pose (not the filter's own
+    /// position, whose accelerometer noise would then reach the filter at every other update of
+    /// a 250 Hz pose stream).
+    pub carried_pose_m: Vec3,
     /// Started from a pose.
     pub initialised: bool,
 }
@@ -110,6 +117,7 @@ impl InertialPredictor {
             if let Some((p, _)) = pose.filter(|(p, _)| p.is_finite()) {
                 *self = Self {
                     position_m: p,
+                    carried_pose_m: p,
                     initialised: true,
                     ..Self::default()
                 };
@@ -120,7 +128,9 @@ impl InertialPredictor {
         if !a.is_finite() {
             a = Vec3::ZERO;
         }
-        self.position_m += self.velocity_m_s * dt_s + a * (0.5 * dt_s * dt_s);
+        let moved = self.velocity_m_s * dt_s + a * (0.5 * dt_s * dt_s);
+        self.position_m += moved;
+        self.carried_pose_m += moved;
         self.velocity_m_s += a * dt_s;
         if let Some((y, age_s)) = pose
             && y.is_finite()
@@ -132,8 +142,10 @@ impl InertialPredictor {
             self.velocity_m_s += e * (3.0 * w * w * dt_s);
             self.accel_bias_m_s2 = (self.accel_bias_m_s2 - e * (w * w * w * dt_s))
                 .clamp_abs(Vec3::splat(INERTIAL_BIAS_LIMIT_M_S2));
+            self.carried_pose_m = y + self.velocity_m_s * age_s;
         }
         if !(self.position_m.is_finite()
+            && self.carried_pose_m.is_finite()
             && self.velocity_m_s.is_finite()
             && self.accel_bias_m_s2.is_finite())
         {
@@ -496,11 +508,11 @@ mod tests {
             let in_gap = (gap_from..gap_to).contains(&t);
             let pose = (!in_gap).then(|| (Vec3::X * p_at(t), 0.0));
             if in_gap && constant_velocity.1 == Vec3::ZERO {
-                constant_velocity = (f.position_m, f.velocity_m_s);
+                constant_velocity = (f.carried_pose_m, f.velocity_m_s);
             }
             f.update(Vec3::Z * GRAVITY_M_S2 + bias + a, pose, 10.0, dt);
             if in_gap {
-                worst = worst.max((f.position_m.x - p_at(t)).abs());
+                worst = worst.max((f.carried_pose_m.x - p_at(t)).abs());
             }
         }
         assert!(worst < 0.005, "dead-reckoned error {worst} m over the gap");
@@ -517,11 +529,12 @@ mod tests {
         assert!(!f.initialised, "no pose yet");
         let here = Vec3::new(1.0, 2.0, 0.5);
         f.update(Vec3::splat(f32::NAN), Some((here, 0.0)), 10.0, 0.01);
-        assert!(f.initialised && f.position_m == here && f.velocity_m_s == Vec3::ZERO);
+        assert!(f.initialised && f.carried_pose_m == here && f.velocity_m_s == Vec3::ZERO);
         for bad in [f32::NAN, f32::INFINITY, 1e30] {
             f.update(Vec3::splat(bad), Some((Vec3::splat(bad), bad)), 10.0, 0.01);
             f.update(Vec3::splat(bad), None, 10.0, 0.01);
             assert!(f.position_m.is_finite() && f.velocity_m_s.is_finite());
+            assert!(f.carried_pose_m.is_finite());
             assert!(f.accel_bias_m_s2.norm() <= 2.0 * 3f32.sqrt());
         }
     }

@@ -615,13 +615,13 @@ impl Firmware {
         let measured = if inertial {
             let predicted = self.estimator.inertial;
             self.estimator.gate_velocity_m_s = predicted.velocity_m_s;
-            self.estimator.set_gate_anchor(predicted.position_m);
-            // Through a gap the filter follows the dead-reckoned position; a pose of this tick
-            // goes in as it is.
+            self.estimator.set_gate_anchor(predicted.carried_pose_m);
+            // Between poses the filter follows the last pose carried forward with the
+            // dead-reckoned motion; a pose of this tick goes in as it is.
             if self.estimator.pose_age_ticks == 0 {
                 self.estimator.pose_position_m
             } else {
-                predicted.position_m
+                predicted.carried_pose_m
             }
         } else {
             self.estimator.gate_velocity_m_s = self.position.measurement.rate;
