@@ -443,7 +443,7 @@ impl Firmware {
             // Runs on the ground too: the accelerometer bias is learnt before take-off.
             let e = &mut self.estimator;
             let pose = (e.has_pose && e.pose_age_ticks < POSITION_DIVIDER)
-                .then(|| (e.pose_position_m, e.pose_age_ticks as f32 * DT_ATT_S));
+                .then_some((e.pose_position_m, e.pose_age_ticks as f32 * DT_ATT_S));
             let specific_force = e.mean_specific_force_world;
             e.inertial
                 .update(specific_force, pose, p.pos_gap_inertial, DT_POS_S);
