@@ -696,6 +696,7 @@ impl Firmware {
             force_command_n: self.position.force,
             attitude_desired: self.attitude_desired,
             attitude_filtered: self.attitude.q_df,
+            rate_desired_rad_s: self.attitude.omega_df,
             thrust_n: self.allocation.thrust_n,
             torque_nm: self.torque_nm,
             torque_disturbance_nm: self.attitude.d_hat,

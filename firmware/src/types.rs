@@ -291,6 +291,8 @@ pub struct Telemetry {
     pub attitude_desired: Quat,
     /// Pre-filtered desired attitude `q_df`.
     pub attitude_filtered: Quat,
+    /// Desired body rate: the pre-filter's rate `ω_df` the attitude law tracks [rad/s].
+    pub rate_desired_rad_s: Vec3,
     /// Collective thrust command [N].
     pub thrust_n: f32,
     /// Commanded body torque [N·m].

@@ -189,6 +189,8 @@ pub struct CrtpDrone {
     blocks: log::Blocks,
     queue: DownlinkQueue,
     group_mask: u8,
+    /// `commander.enHighLevel` as last written (a no-op kept for clients that write it).
+    en_high_level: u8,
     armed: bool,
     /// Tick of the last streamed setpoint taken (priority over the high-level commander).
     stream_tick: Option<u32>,
@@ -213,6 +215,7 @@ impl CrtpDrone {
             blocks: log::Blocks::new(),
             queue: DownlinkQueue::new(),
             group_mask: 0,
+            en_high_level: 1,
             armed: true,
             stream_tick: None,
             velocity_ref: None,
@@ -1028,7 +1031,7 @@ impl CrtpDrone {
     // --- param -----------------------------------------------------------------------------
 
     fn param_value(&self, e: &param::Entry) -> ([u8; 4], usize) {
-        e.value_bytes(self.fw.params(), self.group_mask)
+        e.value_bytes(self.fw.params(), self.group_mask, self.en_high_level)
     }
 
     fn param_read(&mut self, id: u16) -> Result<(), CrtpError> {
@@ -1060,6 +1063,10 @@ impl CrtpDrone {
             }
             (param::Entry::Extra(x), ParamValue::U8(v)) if x.kind == param::Extra::GroupMask => {
                 self.group_mask = v;
+                Ok(())
+            }
+            (param::Entry::Extra(x), ParamValue::U8(v)) if x.kind == param::Extra::EnHighLevel => {
+                self.en_high_level = v;
                 Ok(())
             }
             _ => Err(CrtpError::ReadOnly),

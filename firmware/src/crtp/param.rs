@@ -1,6 +1,8 @@
 //! The param service's table (port 2): every entry of [`PARAM_TABLE`] (ids `0..N`, all
-//! `float`, group and name split at the first `.`), then a few stock parameters a client
-//! commonly touches ([`EXTRA_PARAMS`], ids `N..`).
+//! `float`, group and name split at the first `.`), then the stock parameters a client
+//! commonly touches ([`EXTRA_PARAMS`], ids `N..`: the high-level commander's, the
+//! estimator and controller choice, and the deck flags the stock PC client reads).
+//! `docs/crtp-variables.md` lists them.
 
 use swarmdeck_protocol::param::ParamTocEntry;
 use swarmdeck_protocol::{PARAM_FLAG_CORE, PARAM_FLAG_READ_ONLY, ParamType, TocCrc, TocName};
@@ -16,6 +18,8 @@ pub(crate) enum Extra {
     Controller,
     ExtPosStdDev,
     ExtQuatStdDev,
+    /// A `deck.bc*` flag: 1 when that deck is fitted.
+    Deck(u8),
 }
 
 /// A stock parameter outside [`PARAM_TABLE`].
@@ -48,8 +52,8 @@ pub const EXTRA_PARAMS: &[ExtraParam] = &[
         group: "commander",
         name: "enHighLevel",
         ty: ParamType::U8,
-        read_only: true,
-        doc: "Always 1: the high-level commander is always on (deprecated no-op in the stock firmware too).",
+        read_only: false,
+        doc: "Deprecated no-op, as in the stock firmware: the high-level commander is always on. Writes (cfclient writes 1 before each take-off) are kept and read back; they change nothing.",
         kind: Extra::EnHighLevel,
     },
     ExtraParam {
@@ -84,7 +88,41 @@ pub const EXTRA_PARAMS: &[ExtraParam] = &[
         doc: "Stock default 4.5e-3. Not used, as locSrv.extPosStdDev. Read-only.",
         kind: Extra::ExtQuatStdDev,
     },
+    deck(
+        "bcFlow2",
+        1,
+        "Reported as 1 although no Flow deck is fitted: the position comes from motion capture, and the stock PC client (cfclient) enables its take-off, land and move buttons only when one of deck.bcFlow, bcFlow2, bcLighthouse4, bcLoco or bcDWM1000 is 1; it has no flag for motion capture. Of those, bcFlow2's other effect in cfclient (its Hover assist mode, hover setpoints) is one this drone flies.",
+    ),
+    deck("bcFlow", 0, "Flow deck v1: not fitted."),
+    deck("bcZRanger", 0, "Z-ranger deck v1: not fitted."),
+    deck(
+        "bcZRanger2",
+        0,
+        "Z-ranger deck v2: not fitted (so cfclient offers no height-hold mode, whose z-distance setpoints this drone refuses).",
+    ),
+    deck("bcLighthouse4", 0, "Lighthouse deck: not fitted."),
+    deck("bcLoco", 0, "Loco positioning deck: not fitted."),
+    deck(
+        "bcDWM1000",
+        0,
+        "Loco positioning deck, older name: not fitted.",
+    ),
+    deck("bcLedRing", 0, "LED-ring deck: not fitted."),
+    deck("bcColorLedBot", 0, "Color LED deck, bottom: not fitted."),
+    deck("bcColorLedTop", 0, "Color LED deck, top: not fitted."),
 ];
+
+/// A read-only `deck.NAME` flag (stock: `uint8`, read-only, 1 when the deck was detected).
+const fn deck(name: &'static str, fitted: u8, doc: &'static str) -> ExtraParam {
+    ExtraParam {
+        group: "deck",
+        name,
+        ty: ParamType::U8,
+        read_only: true,
+        doc,
+        kind: Extra::Deck(fitted),
+    }
+}
 
 /// Number of parameters in the TOC.
 pub(crate) fn count() -> usize {
@@ -144,14 +182,20 @@ impl Entry {
     }
 
     /// The value's little-endian bytes (at most 4).
-    pub(crate) fn value_bytes(&self, params: &Params, group_mask: u8) -> ([u8; 4], usize) {
+    pub(crate) fn value_bytes(
+        &self,
+        params: &Params,
+        group_mask: u8,
+        en_high_level: u8,
+    ) -> ([u8; 4], usize) {
         let f = |v: f32| (v.to_le_bytes(), 4);
         let b = |v: u8| ([v, 0, 0, 0], 1);
         match self {
             Self::Law(i) => f(params.get_index(*i).unwrap_or(0.0)),
             Self::Extra(e) => match e.kind {
                 Extra::GroupMask => b(group_mask),
-                Extra::EnHighLevel => b(1),
+                Extra::EnHighLevel => b(en_high_level),
+                Extra::Deck(fitted) => b(fitted),
                 Extra::Estimator | Extra::Controller => b(0),
                 Extra::ExtPosStdDev => f(0.01),
                 Extra::ExtQuatStdDev => f(4.5e-3),
