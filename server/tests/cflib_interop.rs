@@ -13,96 +13,18 @@
 
 #[path = "../../protocol/tests/support/cflib.rs"]
 mod cflib;
+mod support;
 
-use std::io::{BufRead as _, BufReader, Read as _};
+use std::io::Read as _;
 use std::path::Path;
-use std::process::{Child, Command, ExitStatus, Stdio};
-use std::sync::mpsc;
-use std::time::{Duration, Instant};
+use std::process::Command;
+use std::time::Duration;
 
 use cflib::{CFLIB_VERSION, cflib_python_or_skip};
+use support::{f64_at, run_script, start_sim_on_a_free_port, wait_bounded};
 
 /// The script's own waits add up to about 17 s; this bounds it whatever happens.
 const SCRIPT_TIMEOUT: Duration = Duration::from_secs(45);
-const STARTUP_TIMEOUT: Duration = Duration::from_secs(10);
-
-/// Kills the child when dropped (a failed assertion included).
-struct Reaper(Child);
-
-impl Drop for Reaper {
-    fn drop(&mut self) {
-        if matches!(self.0.try_wait(), Ok(None)) {
-            let _ = self.0.kill();
-        }
-        let _ = self.0.wait();
-    }
-}
-
-/// Starts `swarmdeck sim --drones 1 --crtp-udp PORT` and waits for its "ready" line; `None`
-/// if it exits first (the port is taken) or is not ready in time.
-fn start_sim(port: u16) -> Option<(Reaper, Vec<String>)> {
-    let child = Command::new(env!("CARGO_BIN_EXE_swarmdeck"))
-        .args(["sim", "--drones", "1", "--crtp-udp", &port.to_string()])
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start swarmdeck sim");
-    let mut sim = Reaper(child);
-    let stdout = sim.0.stdout.take().expect("piped stdout");
-    let (tx, rx) = mpsc::sync_channel(64);
-    std::thread::spawn(move || {
-        for line in BufReader::new(stdout).lines() {
-            let Ok(line) = line else { return };
-            if tx.send(line).is_err() {
-                return;
-            }
-        }
-    });
-    let deadline = Instant::now() + STARTUP_TIMEOUT;
-    let mut lines = Vec::new();
-    loop {
-        let left = deadline.saturating_duration_since(Instant::now());
-        match rx.recv_timeout(left.min(Duration::from_millis(100))) {
-            Ok(line) if line == "ready" => return Some((sim, lines)),
-            Ok(line) => lines.push(line),
-            Err(mpsc::RecvTimeoutError::Timeout) if !left.is_zero() => {
-                if !matches!(sim.0.try_wait(), Ok(None)) {
-                    return None;
-                }
-            }
-            Err(_) => return None,
-        }
-    }
-}
-
-/// Waits for `child` at most `timeout`, killing it then; its exit status if it ended itself.
-fn wait_bounded(child: &mut Child, timeout: Duration) -> Option<ExitStatus> {
-    let deadline = Instant::now() + timeout;
-    while Instant::now() < deadline {
-        if let Ok(Some(status)) = child.try_wait() {
-            return Some(status);
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    let _ = child.kill();
-    let _ = child.wait();
-    None
-}
-
-fn free_udp_port() -> u16 {
-    let s = std::net::UdpSocket::bind("127.0.0.1:0").expect("bind an ephemeral port");
-    s.local_addr().expect("local address").port()
-}
-
-fn f64_at(v: &serde_json::Value, path: &[&str]) -> f64 {
-    let mut x = v;
-    for key in path {
-        x = &x[*key];
-    }
-    x.as_f64()
-        .unwrap_or_else(|| panic!("{} is not a number in {v}", path.join(".")))
-}
 
 #[test]
 fn stock_cflib_connects_logs_tunes_takes_off_and_lands() {
@@ -112,13 +34,7 @@ fn stock_cflib_connects_logs_tunes_takes_off_and_lands() {
 
     // cflib's scan probes 19850..=19859: serve on one of those if free (the script then checks
     // the scan finds it), else on any free port.
-    let candidates: Vec<u16> = (19850..=19859)
-        .chain(std::iter::repeat_with(free_udp_port).take(5))
-        .collect();
-    let (mut sim, banner, port) = candidates
-        .into_iter()
-        .find_map(|port| start_sim(port).map(|(sim, banner)| (sim, banner, port)))
-        .expect("swarmdeck sim starts on some port");
+    let (mut sim, banner, port) = start_sim_on_a_free_port();
     let uri = format!("udp://127.0.0.1:{port}");
     assert!(
         banner.iter().any(|l| l.contains(&uri)),
@@ -126,31 +42,8 @@ fn stock_cflib_connects_logs_tunes_takes_off_and_lands() {
     );
 
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/cflib_interop.py");
-    let mut py = Reaper(
-        Command::new(&python)
-            .arg(&script)
-            .arg(&uri)
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("start cflib_interop.py"),
-    );
-    // Read both pipes on threads so that neither can fill and stall the script.
-    let drain = |mut r: Box<dyn std::io::Read + Send>| {
-        std::thread::spawn(move || {
-            let mut s = String::new();
-            let _ = r.read_to_string(&mut s);
-            s
-        })
-    };
-    let out = drain(Box::new(py.0.stdout.take().expect("piped stdout")));
-    let err = drain(Box::new(py.0.stderr.take().expect("piped stderr")));
-    let status = wait_bounded(&mut py.0, SCRIPT_TIMEOUT);
-    let (out, err) = (
-        out.join().unwrap_or_default(),
-        err.join().unwrap_or_default(),
-    );
+    let run = run_script(&python, &script, &[&uri], SCRIPT_TIMEOUT);
+    let (status, out, err) = (run.status, run.stdout, run.stderr);
     let status = status.unwrap_or_else(|| {
         panic!("cflib_interop.py ran past {SCRIPT_TIMEOUT:?}\nstdout:\n{out}\nstderr:\n{err}")
     });

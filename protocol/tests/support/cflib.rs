@@ -1,17 +1,26 @@
 //! Finding the stock Python client (cflib from PyPI) for the interop tests, shared by
 //! `protocol/tests/cflib_interop.rs` and `server/tests/cflib_interop.rs` (the latter includes
-//! this file with `#[path]`).
+//! this file with `#[path]`), and the stock PC client (cfclient, with PyQt6) for
+//! `server/tests/cfclient_interop.rs`.
 //!
 //! The Python is `$SWARMDECK_CFLIB_PYTHON`, else `target/pyenv/bin/python`, created with
 //! `python3 -m venv target/pyenv && target/pyenv/bin/pip install cflib==CFLIB_VERSION` if absent
 //! (as `cargo xtask test` does). Without it a test fails, unless `SWARMDECK_SKIP_CFLIB=1` is set
-//! outside CI (`CI=true` always fails).
+//! outside CI (`CI=true` always fails). cfclient is never set up here nor skipped: see
+//! [`cfclient_python`].
+
+#![allow(dead_code)] // Each test that includes this file uses part of it.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
 /// The cflib release the interop tests pin.
 pub const CFLIB_VERSION: &str = "0.1.34";
+/// The stock PC client's release `server/tests/cfclient_interop.rs` pins (xtask's
+/// `CFCLIENT_SPEC` installs the same).
+pub const CFCLIENT_VERSION: &str = "2026.8.1";
+/// The PyQt6 release that test pins (xtask's `PYQT6_SPEC` installs the same).
+pub const PYQT6_VERSION: &str = "6.7.1";
 
 fn workspace_target() -> PathBuf {
     std::env::var_os("CARGO_TARGET_DIR")
@@ -94,5 +103,40 @@ pub fn cflib_python_or_skip() -> Option<PathBuf> {
                  or set SWARMDECK_CFLIB_PYTHON; outside CI, SWARMDECK_SKIP_CFLIB=1 skips the test"
             );
         }
+    }
+}
+
+/// The Python with cfclient `CFCLIENT_VERSION` and PyQt6 `PYQT6_VERSION`:
+/// `$SWARMDECK_CFCLIENT_PYTHON`, else `target/pyenv/bin/python` (which `cargo xtask pyenv`
+/// and `cargo xtask test` set up). Panics, failing the test with what to do, when it has not
+/// got them: this test is never skipped.
+pub fn cfclient_python() -> PathBuf {
+    let (python, from) = match std::env::var_os("SWARMDECK_CFCLIENT_PYTHON") {
+        Some(p) => (PathBuf::from(p), "$SWARMDECK_CFCLIENT_PYTHON"),
+        None => (workspace_target().join("pyenv/bin/python"), "the project's venv"),
+    };
+    let check = format!(
+        "import importlib.metadata as m\n\
+         for name, version in (('cfclient', '{CFCLIENT_VERSION}'), ('PyQt6', '{PYQT6_VERSION}')):\n\
+         \x20   got = m.version(name)\n\
+         \x20   assert got == version, f'{{name}} {{got}} installed, {{version}} pinned'\n\
+         import cfclient, PyQt6.QtWidgets\n"
+    );
+    let out = Command::new(&python).args(["-c", &check]).output();
+    match out {
+        Ok(o) if o.status.success() => python,
+        Ok(o) => panic!(
+            "{from} ({}) lacks cfclient {CFCLIENT_VERSION} with PyQt6 {PYQT6_VERSION}:\n{}\n\
+             run `cargo xtask pyenv` (it installs them into target/pyenv), or point \
+             SWARMDECK_CFCLIENT_PYTHON at a Python that has them",
+            python.display(),
+            String::from_utf8_lossy(&o.stderr).trim()
+        ),
+        Err(e) => panic!(
+            "{from} ({}) cannot be run: {e}\nrun `cargo xtask pyenv` (it creates target/pyenv \
+             with cfclient {CFCLIENT_VERSION} and PyQt6 {PYQT6_VERSION}), or point \
+             SWARMDECK_CFCLIENT_PYTHON at a Python that has them",
+            python.display()
+        ),
     }
 }
