@@ -502,6 +502,49 @@ fn param_read_write_change_the_firmware_gain() {
     assert_eq!(drain(&mut d), vec![read_reply(bad, 2, &[])]);
 }
 
+/// What the stock PC client (cfclient) reads and writes: it writes `commander.enHighLevel = 1`
+/// before each take-off (a no-op kept and echoed, as the stock), and offers command-based
+/// flight only when a positioning deck flag is 1 (`deck.bcFlow2` stands for the motion
+/// capture, see `docs/crtp-variables.md`); the other deck flags read 0 and are read-only.
+#[test]
+fn cfclient_writes_en_high_level_and_reads_the_deck_flags() {
+    let mut d = drone();
+    let en = extra_id("commander", "enHighLevel");
+    let w = ParamWrite::new(en, ParamValue::U8(1));
+    assert_eq!(
+        ask(&mut d, &up(U::ParamWrite(w))),
+        down(Downlink::ParamWrite(w))
+    );
+    let w = ParamWrite::new(en, ParamValue::U8(0));
+    ask(&mut d, &up(U::ParamWrite(w)));
+    assert_eq!(
+        ask(&mut d, &up(U::ParamRead { id: en })),
+        read_reply(en, 0, &[0])
+    );
+    for (name, fitted) in [
+        ("bcFlow2", 1),
+        ("bcFlow", 0),
+        ("bcLighthouse4", 0),
+        ("bcLoco", 0),
+        ("bcDWM1000", 0),
+        ("bcZRanger", 0),
+        ("bcZRanger2", 0),
+        ("bcLedRing", 0),
+        ("bcColorLedBot", 0),
+        ("bcColorLedTop", 0),
+    ] {
+        let id = extra_id("deck", name);
+        assert_eq!(
+            ask(&mut d, &up(U::ParamRead { id })),
+            read_reply(id, 0, &[fitted]),
+            "deck.{name}"
+        );
+        let w = ParamWrite::new(id, ParamValue::U8(1 - fitted));
+        assert_eq!(d.receive(&up(U::ParamWrite(w))), Err(CrtpError::ReadOnly));
+    }
+    assert!(drain(&mut d).is_empty(), "read-only: no answer");
+}
+
 #[test]
 fn stock_params_group_mask_is_writable_and_the_others_read_only() {
     let mut d = drone();

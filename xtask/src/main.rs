@@ -9,6 +9,8 @@
 //! - `cargo xtask bench-peers [OUT]`: our simulator's throughput side by side with peer simulators.
 //! - `cargo xtask robustness [-- ARGS]`: the robustness matrix (`swarmdeck robustness`), written
 //!   into BENCHMARKS.md between its markers.
+//! - `cargo xtask pyenv`: the Python venv the interop tests use (`target/pyenv`: cflib, mcap,
+//!   cfclient with PyQt6), as `cargo xtask test` makes it.
 //!
 //! Only std and anyhow: this crate must build before anything else works.
 
@@ -58,6 +60,8 @@ commands:
                      build release, fly every scenario under every perturbation of the
                      robustness matrix (`swarmdeck robustness ARGS`), and write its table into
                      BENCHMARKS.md between the robustness markers
+  pyenv              make target/pyenv, the Python venv of the interop tests (cflib, mcap,
+                     cfclient with PyQt6 from PyPI; Debian's Qt libraries when missing)
 ";
 
 fn main() -> ExitCode {
@@ -89,6 +93,12 @@ fn real_main() -> Result<()> {
         Some("bench-web") => bench_web(),
         Some("bench-peers") => bench_peers(&rest),
         Some("robustness") => robustness(&rest),
+        Some("pyenv") => {
+            if !rest.is_empty() {
+                bail!("`pyenv` takes no arguments");
+            }
+            ensure_cflib_venv()
+        }
         Some("help" | "-h" | "--help") => {
             print!("{USAGE}");
             Ok(())
@@ -175,7 +185,7 @@ fn test_steps() -> Vec<Step> {
             action: Action::Func(|| build_web().map(|_| ())),
         },
         Step {
-            name: "python venv with cflib and mcap",
+            name: "python venv with cflib, mcap and cfclient",
             action: Action::Func(ensure_cflib_venv),
         },
         Step {
@@ -294,9 +304,29 @@ const CFLIB_SPEC: &str = "cflib==0.1.34";
 /// (`server/tests/mcap_interop.rs` pins the same version).
 const MCAP_SPEC: &str = "mcap==1.6.0";
 
-/// Makes `target/pyenv` a Python venv with cflib and mcap (from PyPI), unless it already has
-/// both at the pinned versions. The interop tests find it there (or through
-/// `SWARMDECK_CFLIB_PYTHON`).
+/// The stock PC client, driven on Qt's offscreen platform by `server/tests/cfclient_interop.rs`
+/// (`protocol/tests/support/cflib.rs` pins the same versions). cfclient 2026.8.1 asks for
+/// `cflib~=0.1.34` and `PyQt6~=6.7.1`; its GUI stack is pinned here too.
+const CFCLIENT_SPEC: &str = "cfclient==2026.8.1";
+const PYQT6_SPEC: &str = "PyQt6==6.7.1";
+const CFCLIENT_GUI_SPECS: &[&str] = &["PyQt6-Qt6==6.7.3", "pyqtgraph==0.14.0", "vispy==0.16.2"];
+
+/// Debian's libraries that PyQt6's wheels load and do not ship (Qt's offscreen platform
+/// needs them even without a display).
+const QT_RUNTIME_DEBS: &[&str] = &[
+    "libegl1",
+    "libgl1",
+    "libxkbcommon0",
+    "libfontconfig1",
+    "libdbus-1-3",
+    "libglib2.0-0",
+];
+
+/// Makes `target/pyenv` a Python venv with cflib, mcap and cfclient with PyQt6 (from PyPI),
+/// unless it already has them at the pinned versions, and checks that Qt starts on its
+/// offscreen platform (installing Debian's Qt runtime libraries when it does not). The
+/// interop tests find it there (or through `SWARMDECK_CFLIB_PYTHON`,
+/// `SWARMDECK_CFCLIENT_PYTHON`).
 fn ensure_cflib_venv() -> Result<()> {
     let venv = target_dir().join("pyenv");
     let python = venv.join("bin/python");
@@ -311,16 +341,26 @@ fn ensure_cflib_venv() -> Result<()> {
                      assert m.version('{name}') == '{version}'"
                 ),
             ])
+            .env("QT_QPA_PLATFORM", "offscreen")
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .status()
             .is_ok_and(|s| s.success())
     };
-    let has_all =
-        |python: &Path| has(python, CFLIB_SPEC, "cflib") && has(python, MCAP_SPEC, "mcap.reader");
-    if has_all(&python) {
+    let wanted = [
+        (CFLIB_SPEC, "cflib"),
+        (MCAP_SPEC, "mcap.reader"),
+        (CFCLIENT_SPEC, "cfclient"),
+        (PYQT6_SPEC, "PyQt6.QtWidgets"),
+    ];
+    let has_all = |python: &Path| {
+        wanted
+            .iter()
+            .all(|(spec, module)| has(python, spec, module))
+    };
+    if has_all(&python) && qt_offscreen_starts(&python) {
         eprintln!(
-            "{} already has {CFLIB_SPEC} and {MCAP_SPEC}",
+            "{} already has {CFLIB_SPEC}, {MCAP_SPEC}, {CFCLIENT_SPEC}",
             venv.display()
         );
         return Ok(());
@@ -336,27 +376,68 @@ fn ensure_cflib_venv() -> Result<()> {
         )
         .context("creating the Python venv (Debian: apt-get install python3-venv)")?;
     }
-    run_status(Command::new(venv.join("bin/pip")).args([
-        "install",
-        "--quiet",
-        "--disable-pip-version-check",
-        CFLIB_SPEC,
-        MCAP_SPEC,
-    ]))
-    .with_context(|| format!("pip install {CFLIB_SPEC} {MCAP_SPEC}"))?;
-    if !has(&python, CFLIB_SPEC, "cflib") {
-        bail!(
-            "{CFLIB_SPEC} installed but `import cflib` fails in {}",
-            venv.display()
-        );
+    // `python -m pip`, not `bin/pip`: a copied venv's pip script names its old home.
+    let specs = [CFLIB_SPEC, MCAP_SPEC, CFCLIENT_SPEC, PYQT6_SPEC]
+        .into_iter()
+        .chain(CFCLIENT_GUI_SPECS.iter().copied());
+    run_status(
+        Command::new(&python)
+            .args([
+                "-m",
+                "pip",
+                "install",
+                "--quiet",
+                "--disable-pip-version-check",
+            ])
+            .args(specs),
+    )
+    .context("pip install the Python interop peers (cflib, mcap, cfclient)")?;
+    for (spec, module) in wanted {
+        if !has(&python, spec, module) {
+            bail!(
+                "{spec} installed but `import {module}` fails in {}",
+                venv.display()
+            );
+        }
     }
-    if !has(&python, MCAP_SPEC, "mcap.reader") {
-        bail!(
-            "{MCAP_SPEC} installed but `import mcap.reader` fails in {}",
-            venv.display()
-        );
+    if !qt_offscreen_starts(&python) {
+        eprintln!("==> Qt does not start offscreen: installing {QT_RUNTIME_DEBS:?}");
+        let install = || {
+            run_status(
+                Command::new("apt-get")
+                    .args(["install", "-y", "--no-install-recommends"])
+                    .args(QT_RUNTIME_DEBS),
+            )
+        };
+        if install().is_err() {
+            run_status(Command::new("apt-get").arg("update"))?;
+            install()?;
+        }
+        if !qt_offscreen_starts(&python) {
+            bail!(
+                "PyQt6 is installed in {} but a QApplication does not start on Qt's offscreen \
+                 platform (run `QT_QPA_PLATFORM=offscreen {} -c 'from PyQt6 import QtWidgets; \
+                 QtWidgets.QApplication([])'` to see why)",
+                venv.display(),
+                python.display()
+            );
+        }
     }
     Ok(())
+}
+
+/// A `QApplication` starts on Qt's offscreen platform with this Python.
+fn qt_offscreen_starts(python: &Path) -> bool {
+    Command::new(python)
+        .args([
+            "-c",
+            "from PyQt6 import QtWidgets; QtWidgets.QApplication([]).platformName()",
+        ])
+        .env("QT_QPA_PLATFORM", "offscreen")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
 }
 
 // ---------------------------------------------------------------------------------------------

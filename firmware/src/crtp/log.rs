@@ -1022,6 +1022,84 @@ mod tests {
         assert!(toc_entry(LOG_TOC.len() as u16).is_none());
     }
 
+    use crate::math::{Quat, Vec3};
+
+    fn value(group: &str, name: &str, t: &Telemetry, ctx: &Context) -> f32 {
+        let d = LOG_TOC
+            .iter()
+            .find(|d| d.group == group && d.name == name)
+            .unwrap_or_else(|| panic!("{group}.{name} not in the TOC"));
+        match read(d.var, t, ctx) {
+            Stored::Float(f) => f,
+            Stored::Int(i) => i as f32,
+        }
+    }
+
+    fn close(a: f32, b: f32) -> bool {
+        (a - b).abs() < 1e-3 * (1.0 + b.abs())
+    }
+
+    /// The stock names carry the stock's units and signs: degrees, deg/s, the legacy pitch
+    /// sign (nose up positive), the body-yaw frame of `posCtl.*`, PWM thrust units.
+    #[test]
+    fn stock_variables_read_in_the_stock_units_and_signs() {
+        let (roll, pitch, yaw) = (0.1f32, 0.2f32, 0.5f32);
+        let t = Telemetry {
+            world_from_body: Quat::from_euler_zyx(roll, pitch, yaw),
+            attitude_desired: Quat::from_euler_zyx(-0.05, 0.15, -0.3),
+            rate_desired_rad_s: Vec3::new(0.5, -0.25, 1.0),
+            gyro_filtered_rad_s: Vec3::new(-1.0, 0.75, 0.1),
+            position_desired_m: Vec3::new(1.0, 2.0, 0.5),
+            velocity_desired_m_s: Vec3::new(-0.5, 0.25, 0.1),
+            motor_pwm: [40000, 42000, 44000, 46000],
+            ..Telemetry::default()
+        };
+        let ctx = Context {
+            position_m: Vec3::ZERO,
+            supervisor_info: 0b1_1000,
+            low_battery: false,
+        };
+        let deg = |r: f32| r.to_degrees();
+        let cases = [
+            ("stabilizer", "roll", deg(roll)),
+            ("stabilizer", "pitch", -deg(pitch)),
+            ("stabilizer", "yaw", deg(yaw)),
+            ("stateEstimate", "pitch", -deg(pitch)),
+            ("stabilizer", "thrust", 43000.0),
+            ("controller", "roll", deg(-0.05)),
+            ("controller", "pitch", -deg(0.15)),
+            ("controller", "yaw", deg(-0.3)),
+            ("controller", "rollRate", deg(0.5)),
+            ("controller", "pitchRate", deg(0.25)),
+            ("controller", "yawRate", deg(1.0)),
+            ("gyro", "x", deg(-1.0)),
+            ("gyro", "y", deg(0.75)),
+            ("gyro", "z", deg(0.1)),
+            // World (1, 2) seen from a heading of 0.5 rad.
+            ("posCtl", "targetX", 0.5f32.cos() + 2.0 * 0.5f32.sin()),
+            ("posCtl", "targetY", -(0.5f32.sin()) + 2.0 * 0.5f32.cos()),
+            ("posCtl", "targetZ", 0.5),
+            ("posCtl", "targetVX", -0.5 * 0.5f32.cos() + 0.25 * 0.5f32.sin()),
+            ("posCtl", "targetVY", 0.5 * 0.5f32.sin() + 0.25 * 0.5f32.cos()),
+            ("posCtl", "targetVZ", 0.1),
+            ("sys", "canfly", 1.0),
+            ("sys", "isFlying", 1.0),
+            ("sys", "isTumbled", 0.0),
+        ];
+        for (group, name, want) in cases {
+            let got = value(group, name, &t, &ctx);
+            assert!(close(got, want), "{group}.{name}: {got}, want {want}");
+        }
+    }
+
+    #[test]
+    fn every_variable_has_a_unit_and_a_sentence() {
+        for d in LOG_TOC {
+            assert!(!d.unit.is_empty(), "{}.{} has no unit", d.group, d.name);
+            assert!(d.doc.ends_with('.'), "{}.{}: {}", d.group, d.name, d.doc);
+        }
+    }
+
     #[test]
     fn conversions_follow_c_casts() {
         let mut out = [0u8; 4];

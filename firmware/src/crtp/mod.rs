@@ -23,8 +23,8 @@
 //! |---|---|---|
 //! | 15 | link: echo, source, sink, null | echo answered; source answers `"Bitcraze Crazyflie"` (cflib's probe); sink and null dropped (null/poll packets are the link layer's) |
 //! | 13 | platform version | protocol version [`PROTOCOL_VERSION`], firmware [`FIRMWARE_VERSION`], device [`DEVICE_TYPE`]; platform commands: arming/recovery as the supervisor (legacy path, no reply), user notification ignored, continuous wave refused |
-//! | 5 | log | TOC ([`LOG_TOC`]), 16 blocks of ≤ 26 value bytes, START (×10 ms) and START_V2 (ms) |
-//! | 2 | param | TOC ([`crate::PARAM_TABLE`] then [`EXTRA_PARAMS`]), read, write, SET_BY_NAME |
+//! | 5 | log | TOC ([`LOG_TOC`]: stock names in the stock's units, and `swarmdeck.*`; `docs/crtp-variables.md`), 16 blocks of ≤ 26 value bytes, START (×10 ms) and START_V2 (ms) |
+//! | 2 | param | TOC ([`crate::PARAM_TABLE`] then [`EXTRA_PARAMS`]: stock ones, deck flags), read, write, SET_BY_NAME |
 //! | 4 | memory | "0 memories" (no trajectory memory); other requests refused |
 //! | 3 | legacy RPYT | manual flight: roll, `−pitch`, `−yaw rate` (the stock's inversions), thrust < 1000 → 0, clamped at 60000 |
 //! | 7 | generic setpoints | position, velocity world (1/8), hover (5/10), full state, manual (angles), stop; z-distance, alt-hold, CPPM and rate-mode manual refused (no such mode in this control law); notify-setpoint-stop hands control back to onboard moves |
