@@ -60,7 +60,11 @@ fn param_table() -> String {
             e.group,
             e.name,
             param_c_type(e.ty),
-            if e.read_only { "read-only" } else { "read-write" },
+            if e.read_only {
+                "read-only"
+            } else {
+                "read-write"
+            },
             e.doc
         );
     }
@@ -107,7 +111,10 @@ fn the_doc_lists_every_log_variable_and_stock_parameter_as_the_code_has_them() {
 #[test]
 #[ignore = "prints the tables of docs/crtp-variables.md"]
 fn print_the_tables() {
-    println!("<!-- log-variables:start -->\n{}<!-- log-variables:end -->", log_table());
+    println!(
+        "<!-- log-variables:start -->\n{}<!-- log-variables:end -->",
+        log_table()
+    );
     println!(
         "<!-- stock-parameters:start -->\n{}<!-- stock-parameters:end -->",
         param_table()

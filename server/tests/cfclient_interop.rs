@@ -133,7 +133,10 @@ fn stock_cfclient_connects_every_tab_plots_and_flies_with_its_buttons() {
     let flying = &v["flying"];
     assert_eq!(flying["supervisor"], "Flying", "{flying}");
     assert_eq!(flying["arm_button"], "Emergency stop", "{flying}");
-    assert!((shown(&v, &["flying", "z"]) - z_max).abs() < 0.2, "{flying}");
+    assert!(
+        (shown(&v, &["flying", "z"]) - z_max).abs() < 0.2,
+        "{flying}"
+    );
     for angle in ["roll", "pitch"] {
         let deg = shown(&v, &["flying", angle]);
         assert!(deg.abs() < 10.0, "{angle} {deg} deg while hovering");

@@ -1079,8 +1079,16 @@ mod tests {
             ("posCtl", "targetX", 0.5f32.cos() + 2.0 * 0.5f32.sin()),
             ("posCtl", "targetY", -(0.5f32.sin()) + 2.0 * 0.5f32.cos()),
             ("posCtl", "targetZ", 0.5),
-            ("posCtl", "targetVX", -0.5 * 0.5f32.cos() + 0.25 * 0.5f32.sin()),
-            ("posCtl", "targetVY", 0.5 * 0.5f32.sin() + 0.25 * 0.5f32.cos()),
+            (
+                "posCtl",
+                "targetVX",
+                -0.5 * 0.5f32.cos() + 0.25 * 0.5f32.sin(),
+            ),
+            (
+                "posCtl",
+                "targetVY",
+                0.5 * 0.5f32.sin() + 0.25 * 0.5f32.cos(),
+            ),
             ("posCtl", "targetVZ", 0.1),
             ("sys", "canfly", 1.0),
             ("sys", "isFlying", 1.0),

@@ -113,7 +113,10 @@ pub fn cflib_python_or_skip() -> Option<PathBuf> {
 pub fn cfclient_python() -> PathBuf {
     let (python, from) = match std::env::var_os("SWARMDECK_CFCLIENT_PYTHON") {
         Some(p) => (PathBuf::from(p), "$SWARMDECK_CFCLIENT_PYTHON"),
-        None => (workspace_target().join("pyenv/bin/python"), "the project's venv"),
+        None => (
+            workspace_target().join("pyenv/bin/python"),
+            "the project's venv",
+        ),
     };
     let check = format!(
         "import importlib.metadata as m\n\
