@@ -84,6 +84,8 @@ struct State {
     events: Vec<UsbEvent>,
     replies: VecDeque<Result<Vec<u8>, UsbError>>,
     fail_next_control: Option<UsbError>,
+    /// `bRequest`s every control OUT of which stalls (a firmware without that request).
+    refused: Vec<u8>,
 }
 
 /// The fake device. `version` is what `bcdDevice` reports.
@@ -118,6 +120,19 @@ impl FakeUsb {
         let mut bytes = vec![0x01 | (retries << 4)];
         bytes.extend_from_slice(payload);
         self.reply(&bytes)
+    }
+
+    /// Queues an inline-mode report (Crazyradio 2.0): total length, status `0x01 | retries
+    /// << 4` (or `retries << 4` when not `acked`), then `payload`.
+    pub fn inline_ack(&self, acked: bool, retries: u8, payload: &[u8]) -> &Self {
+        let mut bytes = vec![(2 + payload.len()) as u8, u8::from(acked) | (retries << 4)];
+        bytes.extend_from_slice(payload);
+        self.reply(&bytes)
+    }
+
+    /// Makes every control OUT with this `bRequest` stall, as a firmware without it does.
+    pub fn refuse_request(&self, request: u8) {
+        self.state().refused.push(request);
     }
 
     /// Queues an un-acked reply after `retries` retransmissions.
@@ -168,6 +183,9 @@ impl UsbDevice for FakeUsb {
             index,
             data: data.to_vec(),
         });
+        if s.refused.contains(&request) {
+            return Err(UsbError::Stall);
+        }
         s.fail_next_control.take().map_or(Ok(()), Err)
     }
 

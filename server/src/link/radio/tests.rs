@@ -5,8 +5,8 @@ use swarmdeck_protocol::localization::{Localization, PackedPosition};
 use swarmdeck_protocol::{BoundedVec, RawPacket, Uplink};
 
 use super::driver::{
-    ACK_ENABLE, SET_DATA_RATE, SET_RADIO_ADDRESS, SET_RADIO_ARC, SET_RADIO_ARD, SET_RADIO_CHANNEL,
-    SET_RADIO_POWER,
+    ACK_ENABLE, SET_DATA_RATE, SET_INLINE_MODE, SET_RADIO_ADDRESS, SET_RADIO_ARC, SET_RADIO_ARD,
+    SET_RADIO_CHANNEL, SET_RADIO_POWER, encode_inline, firmware_has_inline_mode,
 };
 use super::fake::{FakeUsb, UsbEvent};
 use super::*;
@@ -403,4 +403,204 @@ async fn the_radio_link_runs_the_engine_on_its_thread() {
         ]
     );
     assert_eq!(link.try_recv().unwrap(), None);
+}
+
+// --- Crazyradio 2.0 inline mode (docs/crazyradio-inline-mode.md) ------------------------------
+
+const DRONE_B: RadioAddress = RadioAddress([0xE7, 0xE7, 0xE7, 0xE7, 0x02]);
+
+fn radio(fake: &FakeUsb, channel: u8, rate: crate::link::DataRate) -> Crazyradio<FakeUsb> {
+    Crazyradio::new(fake.clone(), RadioSettings::new(channel, rate)).unwrap()
+}
+
+#[test]
+fn inline_mode_needs_a_crazyradio_2_at_5_1_or_newer() {
+    for (bcd, has) in [
+        (0x0050, false), // Crazyradio PA 0.50
+        (0x0054, false),
+        (0x9955, false), // Crazyradio PA broadcast build
+        (0x0302, false), // Crazyradio 2.0 3.2
+        (0x0500, false),
+        (0x0501, true),
+        (0x0504, true),
+        (0x0610, true),
+    ] {
+        assert_eq!(firmware_has_inline_mode(bcd), has, "{bcd:#06x}");
+    }
+}
+
+#[test]
+fn a_crazyradio_2_turns_inline_mode_on_after_the_settings() {
+    let fake = FakeUsb::new(0x0504);
+    let engine = RadioEngine::new(fake.clone(), &uri("radio://0/80/2M/E7E7E7E7E7")).unwrap();
+    let mut want = open_sequence(80);
+    // Last: each of the requests before it turns inline mode off on the dongle.
+    want.push(UsbEvent::vendor(SET_INLINE_MODE, 1, &[]));
+    assert_eq!(fake.take_events(), want);
+    assert!(engine.radio().inline_mode());
+}
+
+#[test]
+fn the_inline_header_carries_length_rate_ack_channel_and_address() {
+    use crate::link::DataRate;
+    let packet = [0x3C, 1, 2, 3];
+    assert_eq!(
+        encode_inline(DataRate::Mbps2, 80, DRONE_B, true, &packet).unwrap(),
+        [12, 0x12, 80, 0xE7, 0xE7, 0xE7, 0xE7, 0x02, 0x3C, 1, 2, 3]
+    );
+    assert_eq!(
+        encode_inline(DataRate::Mbps1, 0, RadioAddress::BROADCAST, false, &[0xFF]).unwrap()[..3],
+        [9, 0x01, 0]
+    );
+    // What the dongle cannot carry is refused before it goes out.
+    for (rate, channel) in [(DataRate::Kbps250, 80), (DataRate::Mbps2, 101)] {
+        assert!(matches!(
+            encode_inline(rate, channel, DRONE, true, &packet),
+            Err(LinkError::InvalidSetting(_))
+        ));
+    }
+    assert!(encode_inline(DataRate::Mbps2, 80, DRONE, true, &[]).is_err());
+    assert!(encode_inline(DataRate::Mbps2, 80, DRONE, true, &[0; 33]).is_err());
+}
+
+#[test]
+fn inline_mode_switches_drones_and_broadcasts_without_a_control_transfer() {
+    use crate::link::DataRate;
+    let fake = FakeUsb::new(0x0504);
+    let mut r = radio(&fake, 80, DataRate::Mbps2);
+    fake.take_events();
+    fake.inline_ack(true, 2, &[0x0C, 7]);
+    fake.inline_ack(false, 3, &[]);
+    fake.inline_ack(false, 0, &[]);
+    let a = r.send_acked(DRONE, &[0x3C, 1]).unwrap();
+    assert_eq!(
+        (a.acked, a.retries, a.payload.as_slice()),
+        (true, 2, &[0x0C, 7][..])
+    );
+    let b = r.send_acked(DRONE_B, &[0x3C, 2]).unwrap();
+    assert_eq!((b.acked, b.retries), (false, 3));
+    r.send_broadcast(&[0xFF, 9]).unwrap();
+    let out = |address: RadioAddress, ack: bool, packet: &[u8]| {
+        UsbEvent::out(&encode_inline(DataRate::Mbps2, 80, address, ack, packet).unwrap())
+    };
+    assert_eq!(
+        fake.take_events(),
+        vec![
+            out(DRONE, true, &[0x3C, 1]),
+            UsbEvent::read(),
+            out(DRONE_B, true, &[0x3C, 2]),
+            UsbEvent::read(),
+            // Broadcast: acks off in the header; the dongle still reports, and it is read.
+            out(RadioAddress::BROADCAST, false, &[0xFF, 9]),
+            UsbEvent::read(),
+        ]
+    );
+    assert_eq!(fake.pending_replies(), 0);
+}
+
+#[test]
+fn inline_mode_sends_a_broadcast_pair_as_two_packets() {
+    use crate::link::DataRate;
+    let fake = FakeUsb::new(0x0504);
+    let mut r = radio(&fake, 80, DataRate::Mbps2);
+    fake.take_events();
+    fake.inline_ack(false, 0, &[]).inline_ack(false, 0, &[]);
+    r.send_broadcast_pair(&[0x6E; 20], &[0x6F; 20]).unwrap();
+    let events = fake.take_events();
+    assert_eq!(events.len(), 4, "{events:?}");
+    assert!(
+        events
+            .iter()
+            .all(|e| !matches!(e, UsbEvent::ControlOut { .. }))
+    );
+}
+
+#[test]
+fn old_dongles_and_settings_inline_mode_cannot_carry_keep_the_control_requests() {
+    use crate::link::DataRate;
+    for (bcd, channel, rate) in [
+        (0x9955, 80, DataRate::Mbps2),   // Crazyradio PA
+        (0x0500, 80, DataRate::Mbps2),   // Crazyradio 2.0 before 5.1
+        (0x0504, 80, DataRate::Kbps250), // 250K: not a 2.0 rate
+        (0x0504, 110, DataRate::Mbps2),  // above channel 100
+    ] {
+        let fake = FakeUsb::new(bcd);
+        let mut r = radio(&fake, channel, rate);
+        let opened = fake.take_events();
+        assert!(
+            !opened.contains(&UsbEvent::vendor(SET_INLINE_MODE, 1, &[])),
+            "{bcd:#06x} {channel} {rate}: {opened:?}"
+        );
+        assert!(!r.inline_mode());
+        fake.ack(0, &[]).ack(0, &[]);
+        r.send_acked(DRONE, &[0x3C]).unwrap();
+        r.send_acked(DRONE_B, &[0x3C]).unwrap();
+        assert_eq!(
+            fake.take_events(),
+            vec![
+                UsbEvent::out(&[0x3C]),
+                UsbEvent::read(),
+                UsbEvent::vendor(SET_RADIO_ADDRESS, 0, &DRONE_B.0),
+                UsbEvent::out(&[0x3C]),
+                UsbEvent::read(),
+            ],
+            "{bcd:#06x}: a drone switch costs a control transfer"
+        );
+    }
+}
+
+#[test]
+fn a_dongle_that_stalls_the_inline_request_stays_with_the_control_requests() {
+    use crate::link::DataRate;
+    let fake = FakeUsb::new(0x0504);
+    fake.refuse_request(SET_INLINE_MODE);
+    let mut r = radio(&fake, 80, DataRate::Mbps2);
+    assert!(!r.inline_mode());
+    fake.take_events();
+    fake.ack(0, &[]);
+    r.send_acked(DRONE_B, &[0x3C]).unwrap();
+    assert_eq!(
+        fake.take_events()[0],
+        UsbEvent::vendor(SET_RADIO_ADDRESS, 0, &DRONE_B.0)
+    );
+}
+
+#[test]
+fn inline_reports_are_checked() {
+    use super::driver::AckStatus;
+    let ok = AckStatus::parse_inline(&[4, 0x21, 9, 8]).unwrap();
+    assert_eq!((ok.acked, ok.retries, ok.payload), (true, 2, vec![9, 8]));
+    // Extra bytes past the stated length are not payload.
+    assert_eq!(
+        AckStatus::parse_inline(&[3, 0x01, 9, 8]).unwrap().payload,
+        [9]
+    );
+    assert!(matches!(
+        AckStatus::parse_inline(&[2, 0x04]),
+        Err(LinkError::InvalidSetting(_))
+    ));
+    for bad in [&[][..], &[2][..], &[5, 0x01, 1][..], &[1, 0x01][..]] {
+        assert!(AckStatus::parse_inline(bad).is_err(), "{bad:?}");
+    }
+}
+
+#[test]
+fn in_inline_mode_channel_and_rate_changes_travel_with_the_next_packet() {
+    use crate::link::DataRate;
+    let fake = FakeUsb::new(0x0504);
+    let mut r = radio(&fake, 80, DataRate::Mbps2);
+    fake.take_events();
+    r.set_channel(20).unwrap();
+    r.set_data_rate(DataRate::Mbps1).unwrap();
+    assert!(r.set_channel(101).is_err());
+    assert!(r.set_data_rate(DataRate::Kbps250).is_err());
+    fake.inline_ack(true, 0, &[]);
+    r.send_acked(DRONE, &[0x3C]).unwrap();
+    assert_eq!(
+        fake.take_events(),
+        vec![
+            UsbEvent::out(&encode_inline(DataRate::Mbps1, 20, DRONE, true, &[0x3C]).unwrap()),
+            UsbEvent::read(),
+        ]
+    );
 }
