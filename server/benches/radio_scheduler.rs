@@ -10,14 +10,105 @@
 //! of warm-up). Latency = from the mocap capture to the end of the packet that reached the
 //! drone.
 //!
+//! USB costs are charged too: every transmission goes through the real Crazyradio driver
+//! (`link::radio::Crazyradio`) on the USB test double (`FakeUsb`), and each control transfer
+//! it makes (a new address when the drone changes, the ack flag when switching between
+//! unicast and broadcast) costs [`CONTROL_TRANSFER_US`]; in Crazyradio 2.0 inline mode
+//! (`docs/crazyradio-inline-mode.md`) the settings travel in each packet instead, and each
+//! broadcast gets an IN report, which costs [`INLINE_BROADCAST_IN_US`]. The last section
+//! compares the two on a 20-drone swarm with telemetry polls.
+//!
 //! Run: `cargo bench -p swarmdeck-server --bench radio_scheduler`.
 
 use rand_core::{RngCore, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
-use swarmdeck_server::link::{Delivery, RadioAddress};
+use swarmdeck_server::link::radio::fake::{FakeUsb, UsbEvent};
+use swarmdeck_server::link::radio::{Crazyradio, RadioSettings};
+use swarmdeck_server::link::{DataRate, Delivery, RadioAddress};
 use swarmdeck_server::radio_scheduler::{
     Airtime, MocapPose, PoseEncoding, RadioScheduler, SchedulerConfig, Target,
 };
+
+/// One USB control transfer to the dongle [µs]: Bitcraze's Crazyradio USB protocol document
+/// gives about 1 ms for a setup transaction (a full-speed control transfer spans frames).
+const CONTROL_TRANSFER_US: u64 = 1000;
+/// The IN report a Crazyradio 2.0 sends after each broadcast in inline mode [µs]: the IN half
+/// of an acked exchange in the simulator's Crazyradio timing (1002 µs acked, 501 µs without
+/// the IN).
+const INLINE_BROADCAST_IN_US: u64 = 501;
+
+/// The dongle: `bcdDevice` of a Crazyradio PA (legacy control requests) or of a Crazyradio 2.0
+/// with inline mode.
+#[derive(Clone, Copy, PartialEq)]
+enum Dongle {
+    Pa,
+    Cr2Inline,
+}
+
+impl Dongle {
+    fn bcd(self) -> u16 {
+        match self {
+            Self::Pa => 0x9955,
+            Self::Cr2Inline => 0x0504,
+        }
+    }
+}
+
+/// The real driver on the USB double; [`UsbCharge::send`] returns the extra time the USB
+/// transfers of one transmission cost beyond its modelled airtime.
+struct UsbCharge {
+    fake: FakeUsb,
+    radio: Crazyradio<FakeUsb>,
+    control_transfers: u64,
+}
+
+impl UsbCharge {
+    fn new(dongle: Dongle) -> Self {
+        let fake = FakeUsb::new(dongle.bcd());
+        let radio = Crazyradio::new(fake.clone(), RadioSettings::new(80, DataRate::Mbps2))
+            .expect("the double opens");
+        assert_eq!(radio.inline_mode(), dongle == Dongle::Cr2Inline);
+        fake.take_events();
+        Self {
+            fake,
+            radio,
+            control_transfers: 0,
+        }
+    }
+
+    fn send(&mut self, target: Target, packet: &[u8], acked: bool) -> u64 {
+        let inline = self.radio.inline_mode();
+        match target {
+            Target::Broadcast => {
+                if inline {
+                    self.fake.inline_ack(false, 0, &[]);
+                }
+                self.radio.send_broadcast(packet).expect("broadcast");
+            }
+            Target::Unicast(to) => {
+                if inline {
+                    self.fake.inline_ack(acked, 0, &[]);
+                } else if acked {
+                    self.fake.ack(0, &[]);
+                } else {
+                    self.fake.no_ack(3);
+                }
+                self.radio.send_acked(to, packet).expect("unicast");
+            }
+        }
+        let mut extra = 0;
+        for e in self.fake.take_events() {
+            if matches!(e, UsbEvent::ControlOut { .. }) {
+                extra += CONTROL_TRANSFER_US;
+                self.control_transfers += 1;
+            }
+        }
+        if inline && matches!(target, Target::Broadcast) {
+            extra += INLINE_BROADCAST_IN_US;
+        }
+        extra
+    }
+}
 
 const WARMUP_US: u64 = 500_000;
 const WINDOW_US: u64 = 5_000_000;
@@ -35,6 +126,12 @@ struct Scenario {
 struct Outcome {
     min_rate_hz: f64,
     latencies_us: Vec<u64>,
+    /// Transmissions completed in the measured window, per second.
+    packets_per_s: f64,
+    /// Acked unicast exchanges (round trips) in the window, per second.
+    round_trips_per_s: f64,
+    /// USB control transfers in the window, per second.
+    control_transfers_per_s: f64,
 }
 
 fn address(i: usize) -> RadioAddress {
@@ -46,6 +143,18 @@ fn chance(rng: &mut Xoshiro256PlusPlus, p: f64) -> bool {
 }
 
 fn run(s: &Scenario, encoding: PoseEncoding, drones: usize, seed: u64) -> Outcome {
+    run_on(s, encoding, drones, seed, Dongle::Pa)
+}
+
+fn run_on(
+    s: &Scenario,
+    encoding: PoseEncoding,
+    drones: usize,
+    seed: u64,
+    dongle: Dongle,
+) -> Outcome {
+    let mut usb = UsbCharge::new(dongle);
+    let (mut packets, mut round_trips, mut controls_before) = (0u64, 0u64, None);
     let config = SchedulerConfig {
         pose_encoding: encoding,
         airtime: s.airtime,
@@ -82,9 +191,14 @@ fn run(s: &Scenario, encoding: PoseEncoding, drones: usize, seed: u64) -> Outcom
                 .max(now + 1);
             continue;
         };
+        if controls_before.is_none() && now >= WARMUP_US {
+            controls_before = Some(usb.control_transfers);
+        }
         let (done, delivery) = match tx.target {
             Target::Broadcast => {
-                let done = now + u64::from(tx.airtime_us);
+                let done = now
+                    + u64::from(tx.airtime_us)
+                    + usb.send(tx.target, &tx.packet.to_vec(), false);
                 for &(a, captured) in tx.poses.iter() {
                     if !chance(&mut rng, s.loss) && (WARMUP_US..end_us).contains(&done) {
                         let i = usize::from(a.0[3]) << 8 | usize::from(a.0[4]);
@@ -107,7 +221,11 @@ fn run(s: &Scenario, encoding: PoseEncoding, drones: usize, seed: u64) -> Outcom
                 };
                 let done = now
                     + u64::from(tx.airtime_us)
-                    + u64::from(retries) * u64::from(s.airtime.retry_us);
+                    + u64::from(retries) * u64::from(s.airtime.retry_us)
+                    + usb.send(tx.target, &tx.packet.to_vec(), acked);
+                if acked && (WARMUP_US..end_us).contains(&done) {
+                    round_trips += 1;
+                }
                 let delivery = if acked {
                     Delivery::Acked {
                         retries,
@@ -119,14 +237,21 @@ fn run(s: &Scenario, encoding: PoseEncoding, drones: usize, seed: u64) -> Outcom
                 (done, delivery)
             }
         };
+        if (WARMUP_US..end_us).contains(&done) {
+            packets += 1;
+        }
         sched.complete(tx.ticket, delivery, done);
         now = done;
     }
     let window_s = WINDOW_US as f64 * 1e-6;
     let min_rate_hz = received.iter().copied().min().unwrap_or(0) as f64 / window_s;
+    let controls = usb.control_transfers - controls_before.unwrap_or(usb.control_transfers);
     Outcome {
         min_rate_hz,
         latencies_us,
+        packets_per_s: packets as f64 / window_s,
+        round_trips_per_s: round_trips as f64 / window_s,
+        control_transfers_per_s: controls as f64 / window_s,
     }
 }
 
@@ -226,5 +351,53 @@ fn main() {
             }
             println!();
         }
+    }
+
+    // One dongle, 20 drones. First each drone in turn gets an acked packet (setpoints, polls,
+    // commands: every packet a drone switch): a Crazyradio PA pays a control transfer (the
+    // address) per switch, a Crazyradio 2.0 in inline mode does not. Then the mixed traffic of
+    // the scheduler (poses broadcast, 10 Hz telemetry polls), where inline mode also costs an
+    // IN report per broadcast.
+    let drones = 20;
+    println!(
+        "\n{drones} drones on one dongle, sim timing (acked exchange {} µs), USB control transfer {CONTROL_TRANSFER_US} µs",
+        sim_timing.unicast_us
+    );
+    for (dongle, label) in [
+        (Dongle::Pa, "Crazyradio PA (control requests)"),
+        (Dongle::Cr2Inline, "Crazyradio 2.0 inline mode      "),
+    ] {
+        let mut usb = UsbCharge::new(dongle);
+        let (mut t_us, mut round_trips) = (0u64, 0u64);
+        while t_us < WINDOW_US {
+            let to = address(round_trips as usize % drones);
+            t_us += u64::from(sim_timing.unicast_us) + usb.send(Target::Unicast(to), &[0xFF], true);
+            round_trips += 1;
+        }
+        let window_s = t_us as f64 * 1e-6;
+        println!(
+            "  round robin, {label}: {:6.0} round trips/s ({:.0} per drone), {:5.0} control transfers/s",
+            round_trips as f64 / window_s,
+            round_trips as f64 / window_s / drones as f64,
+            usb.control_transfers as f64 / window_s
+        );
+    }
+    let s = Scenario {
+        name: "",
+        airtime: sim_timing,
+        mocap_hz: 100.0,
+        loss: 0.0,
+        poll_hz: 10.0,
+    };
+    for (dongle, label) in [
+        (Dongle::Pa, "Crazyradio PA (control requests)"),
+        (Dongle::Cr2Inline, "Crazyradio 2.0 inline mode      "),
+    ] {
+        let o = run_on(&s, PoseEncoding::PackedPose, drones, 7, dongle);
+        println!(
+            "  poses + 10 Hz polls, {label}: {:6.0} packets/s, {:5.0} round trips/s, \
+             {:5.0} control transfers/s, min pose rate {:5.1} Hz",
+            o.packets_per_s, o.round_trips_per_s, o.control_transfers_per_s, o.min_rate_hz
+        );
     }
 }
