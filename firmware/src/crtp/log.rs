@@ -63,6 +63,21 @@ pub(crate) enum Var {
     Thrust,
     Mass,
     PoseAge,
+    /// `stabilizer.thrust`: the collective command in the stock's motor units.
+    StockThrust,
+    DesiredRoll,
+    DesiredPitch,
+    DesiredYaw,
+    /// Desired body rate about axis 0, 1, 2 (x, y, z).
+    DesiredRate(u8),
+    /// Filtered gyro about axis 0, 1, 2.
+    Gyro(u8),
+    /// Desired position along axis 0, 1 (body-yaw frame) or 2 (world z).
+    TargetPosition(u8),
+    /// Desired velocity along axis 0, 1 (body-yaw frame) or 2 (world z).
+    TargetVelocity(u8),
+    /// Bit `n` of the supervisor bitfield as 0/1.
+    SupervisorBit(u8),
 }
 
 /// One row of the log TOC.
@@ -74,7 +89,9 @@ pub struct LogTocDef {
     pub name: &'static str,
     /// The storage type.
     pub ty: LogType,
-    /// One line: unit and meaning.
+    /// The unit of the value as sent (`"-"` for a pure number, a bitfield or a code).
+    pub unit: &'static str,
+    /// One line: what it is.
     pub doc: &'static str,
     pub(crate) var: Var,
 }
@@ -83,6 +100,7 @@ const fn v(
     group: &'static str,
     name: &'static str,
     ty: LogType,
+    unit: &'static str,
     var: Var,
     doc: &'static str,
 ) -> LogTocDef {
@@ -90,6 +108,7 @@ const fn v(
         group,
         name,
         ty,
+        unit,
         doc,
         var,
     }
@@ -97,77 +116,96 @@ const fn v(
 
 use LogType::{F32, I8, U8, U16};
 
-/// The log TOC, in id order. `stateEstimate.*`, `pm.*`, `supervisor.info` and `motor.m*` carry
-/// the stock names and units; `swarmdeck.*` are this firmware's own.
+/// The log TOC, in id order. Every group but `swarmdeck.*` carries a stock name with the
+/// stock's type, unit and sign conventions (degrees, legacy pitch sign, PWM units: converted
+/// in [`read`] only); `swarmdeck.*` are this firmware's own. `docs/crtp-variables.md` lists
+/// them all (a test keeps it in step with this table).
 pub const LOG_TOC: &[LogTocDef] = &[
     v(
         "stateEstimate",
         "x",
         F32,
+        "m",
         Var::X,
-        "Filtered position x [m] (mocap frame).",
+        "Estimated position x (mocap frame): the position filter's in flight, the latest pose on the ground.",
     ),
     v(
         "stateEstimate",
         "y",
         F32,
+        "m",
         Var::Y,
-        "Filtered position y [m].",
+        "Estimated position y.",
     ),
     v(
         "stateEstimate",
         "z",
         F32,
+        "m",
         Var::Z,
-        "Filtered position z [m].",
+        "Estimated position z (up).",
     ),
     v(
         "stateEstimate",
         "vx",
         F32,
+        "m/s",
         Var::Vx,
-        "Filtered velocity x [m/s].",
+        "Estimated velocity x (mocap frame).",
     ),
     v(
         "stateEstimate",
         "vy",
         F32,
+        "m/s",
         Var::Vy,
-        "Filtered velocity y [m/s].",
+        "Estimated velocity y.",
     ),
     v(
         "stateEstimate",
         "vz",
         F32,
+        "m/s",
         Var::Vz,
-        "Filtered velocity z [m/s].",
+        "Estimated velocity z.",
     ),
-    v("stateEstimate", "roll", F32, Var::Roll, "AHRS roll [deg]."),
+    v(
+        "stateEstimate",
+        "roll",
+        F32,
+        "deg",
+        Var::Roll,
+        "AHRS roll, positive right side down.",
+    ),
     v(
         "stateEstimate",
         "pitch",
         F32,
+        "deg",
         Var::Pitch,
-        "AHRS pitch [deg], stock legacy sign: positive nose up.",
+        "AHRS pitch, stock legacy sign: positive nose up.",
     ),
     v(
         "stateEstimate",
         "yaw",
         F32,
+        "deg",
         Var::Yaw,
-        "AHRS yaw [deg], counter-clockwise from above.",
+        "AHRS yaw, counter-clockwise seen from above.",
     ),
     v(
         "stateEstimate",
         "qx",
         F32,
+        "-",
         Var::Qx,
-        "AHRS attitude quaternion x.",
+        "AHRS attitude quaternion x (body to mocap frame).",
     ),
     v(
         "stateEstimate",
         "qy",
         F32,
+        "-",
         Var::Qy,
         "AHRS attitude quaternion y.",
     ),
@@ -175,6 +213,7 @@ pub const LOG_TOC: &[LogTocDef] = &[
         "stateEstimate",
         "qz",
         F32,
+        "-",
         Var::Qz,
         "AHRS attitude quaternion z.",
     ),
@@ -182,6 +221,7 @@ pub const LOG_TOC: &[LogTocDef] = &[
         "stateEstimate",
         "qw",
         F32,
+        "-",
         Var::Qw,
         "AHRS attitude quaternion w.",
     ),
@@ -189,126 +229,144 @@ pub const LOG_TOC: &[LogTocDef] = &[
         "pm",
         "vbat",
         F32,
+        "V",
         Var::Vbat,
-        "Battery voltage [V] (filtered).",
+        "Battery voltage (filtered).",
     ),
-    v("pm", "vbatMV", U16, Var::VbatMv, "Battery voltage [mV]."),
+    v("pm", "vbatMV", U16, "mV", Var::VbatMv, "Battery voltage."),
     v(
         "pm",
         "state",
         I8,
+        "-",
         Var::PmState,
-        "0 on battery, 3 low power (sag-compensated voltage below pm.lowV).",
+        "Power state: 0 on battery, 3 low power (sag-compensated voltage below pm.lowV).",
     ),
     v(
         "pm",
         "current",
         F32,
+        "A",
         Var::Current,
-        "Battery current [A] (filtered).",
+        "Battery current (filtered).",
     ),
     v(
         "supervisor",
         "info",
         U16,
+        "-",
         Var::SupervisorInfo,
-        "Supervisor bitfield, bit n-1 = query n (canBeArmed, isArmed, ...).",
+        "Supervisor bitfield, bit n-1 = query n: canBeArmed, isArmed, isAutoArmed, canFly, isFlying, isTumbled, isLocked, isCrashed, hlControlActive, hlTrajFinished, hlControlDisabled.",
     ),
     v(
         "motor",
         "m1",
         U16,
+        "PWM",
         Var::MotorPwm(0),
-        "Motor 1 PWM (front right).",
+        "Motor 1 (front right) PWM command, 0-65535.",
     ),
     v(
         "motor",
         "m2",
         U16,
+        "PWM",
         Var::MotorPwm(1),
-        "Motor 2 PWM (back right).",
+        "Motor 2 (back right) PWM command.",
     ),
     v(
         "motor",
         "m3",
         U16,
+        "PWM",
         Var::MotorPwm(2),
-        "Motor 3 PWM (back left).",
+        "Motor 3 (back left) PWM command.",
     ),
     v(
         "motor",
         "m4",
         U16,
+        "PWM",
         Var::MotorPwm(3),
-        "Motor 4 PWM (front left).",
+        "Motor 4 (front left) PWM command.",
     ),
     v(
         "swarmdeck",
         "fex",
         F32,
+        "N",
         Var::Fex,
-        "External-force estimate x [N].",
+        "External-force estimate x (mocap frame).",
     ),
     v(
         "swarmdeck",
         "fey",
         F32,
+        "N",
         Var::Fey,
-        "External-force estimate y [N].",
+        "External-force estimate y.",
     ),
     v(
         "swarmdeck",
         "fez",
         F32,
+        "N",
         Var::Fez,
-        "External-force estimate z [N].",
+        "External-force estimate z.",
     ),
     v(
         "swarmdeck",
         "spx",
         F32,
+        "m",
         Var::Spx,
-        "Raw position setpoint x [m] (after the collision offset).",
+        "Raw position setpoint x (after the collision offset).",
     ),
     v(
         "swarmdeck",
         "spy",
         F32,
+        "m",
         Var::Spy,
-        "Raw position setpoint y [m].",
+        "Raw position setpoint y.",
     ),
     v(
         "swarmdeck",
         "spz",
         F32,
+        "m",
         Var::Spz,
-        "Raw position setpoint z [m].",
+        "Raw position setpoint z.",
     ),
     v(
         "swarmdeck",
         "pdx",
         F32,
+        "m",
         Var::Pdx,
-        "Filtered desired position x [m].",
+        "Filtered desired position x.",
     ),
     v(
         "swarmdeck",
         "pdy",
         F32,
+        "m",
         Var::Pdy,
-        "Filtered desired position y [m].",
+        "Filtered desired position y.",
     ),
     v(
         "swarmdeck",
         "pdz",
         F32,
+        "m",
         Var::Pdz,
-        "Filtered desired position z [m].",
+        "Filtered desired position z.",
     ),
     v(
         "swarmdeck",
         "state",
         U8,
+        "-",
         Var::State,
         "Flight state: 0 idle, 1 taking off, 2 flying, 3 landing, 4 landed, 5 collision reaction, 6 failsafe descent, 7 emergency stop.",
     ),
@@ -316,50 +374,233 @@ pub const LOG_TOC: &[LogTocDef] = &[
         "swarmdeck",
         "m1",
         F32,
+        "N",
         Var::MotorThrust(0),
-        "Motor 1 thrust command [N].",
+        "Motor 1 thrust command.",
     ),
     v(
         "swarmdeck",
         "m2",
         F32,
+        "N",
         Var::MotorThrust(1),
-        "Motor 2 thrust command [N].",
+        "Motor 2 thrust command.",
     ),
     v(
         "swarmdeck",
         "m3",
         F32,
+        "N",
         Var::MotorThrust(2),
-        "Motor 3 thrust command [N].",
+        "Motor 3 thrust command.",
     ),
     v(
         "swarmdeck",
         "m4",
         F32,
+        "N",
         Var::MotorThrust(3),
-        "Motor 4 thrust command [N].",
+        "Motor 4 thrust command.",
     ),
     v(
         "swarmdeck",
         "thrust",
         F32,
+        "N",
         Var::Thrust,
-        "Collective thrust after allocation [N].",
+        "Collective thrust after allocation.",
     ),
     v(
         "swarmdeck",
         "mass",
         F32,
+        "kg",
         Var::Mass,
-        "Effective mass the position loop uses [kg].",
+        "Effective mass the position loop uses.",
     ),
     v(
         "swarmdeck",
         "poseAge",
         U16,
+        "2 ms ticks",
         Var::PoseAge,
-        "Ticks (2 ms) since the last mocap pose (saturates).",
+        "Ticks since the last mocap pose (saturates).",
+    ),
+    v(
+        "stabilizer",
+        "roll",
+        F32,
+        "deg",
+        Var::Roll,
+        "Estimated roll (as stateEstimate.roll).",
+    ),
+    v(
+        "stabilizer",
+        "pitch",
+        F32,
+        "deg",
+        Var::Pitch,
+        "Estimated pitch, legacy sign (as stateEstimate.pitch).",
+    ),
+    v(
+        "stabilizer",
+        "yaw",
+        F32,
+        "deg",
+        Var::Yaw,
+        "Estimated yaw (as stateEstimate.yaw).",
+    ),
+    v(
+        "stabilizer",
+        "thrust",
+        F32,
+        "PWM",
+        Var::StockThrust,
+        "Collective thrust command in the stock's motor units (0-65535): the mean of the four motor PWM commands.",
+    ),
+    v(
+        "controller",
+        "roll",
+        F32,
+        "deg",
+        Var::DesiredRoll,
+        "Desired roll: the attitude the force law asks for.",
+    ),
+    v(
+        "controller",
+        "pitch",
+        F32,
+        "deg",
+        Var::DesiredPitch,
+        "Desired pitch, legacy sign (positive nose up).",
+    ),
+    v(
+        "controller",
+        "yaw",
+        F32,
+        "deg",
+        Var::DesiredYaw,
+        "Desired yaw.",
+    ),
+    v(
+        "controller",
+        "rollRate",
+        F32,
+        "deg/s",
+        Var::DesiredRate(0),
+        "Desired body roll rate: the attitude pre-filter's rate, which the attitude law tracks.",
+    ),
+    v(
+        "controller",
+        "pitchRate",
+        F32,
+        "deg/s",
+        Var::DesiredRate(1),
+        "Desired body pitch rate, legacy sign (positive nose up).",
+    ),
+    v(
+        "controller",
+        "yawRate",
+        F32,
+        "deg/s",
+        Var::DesiredRate(2),
+        "Desired body yaw rate.",
+    ),
+    v(
+        "gyro",
+        "x",
+        F32,
+        "deg/s",
+        Var::Gyro(0),
+        "Body rate about x (forward), after the gyro low-pass.",
+    ),
+    v(
+        "gyro",
+        "y",
+        F32,
+        "deg/s",
+        Var::Gyro(1),
+        "Body rate about y (left), after the gyro low-pass.",
+    ),
+    v(
+        "gyro",
+        "z",
+        F32,
+        "deg/s",
+        Var::Gyro(2),
+        "Body rate about z (up), after the gyro low-pass.",
+    ),
+    v(
+        "posCtl",
+        "targetX",
+        F32,
+        "m",
+        Var::TargetPosition(0),
+        "Desired position (the filtered setpoint) along the body-yaw x axis: world x, y turned by minus the estimated yaw.",
+    ),
+    v(
+        "posCtl",
+        "targetY",
+        F32,
+        "m",
+        Var::TargetPosition(1),
+        "Desired position along the body-yaw y axis.",
+    ),
+    v(
+        "posCtl",
+        "targetZ",
+        F32,
+        "m",
+        Var::TargetPosition(2),
+        "Desired height (world z).",
+    ),
+    v(
+        "posCtl",
+        "targetVX",
+        F32,
+        "m/s",
+        Var::TargetVelocity(0),
+        "Desired velocity of the filtered setpoint along the body-yaw x axis (the stock's also holds its position loop's correction; this law has no velocity loop).",
+    ),
+    v(
+        "posCtl",
+        "targetVY",
+        F32,
+        "m/s",
+        Var::TargetVelocity(1),
+        "Desired velocity along the body-yaw y axis.",
+    ),
+    v(
+        "posCtl",
+        "targetVZ",
+        F32,
+        "m/s",
+        Var::TargetVelocity(2),
+        "Desired vertical velocity (world z).",
+    ),
+    v(
+        "sys",
+        "canfly",
+        U8,
+        "-",
+        Var::SupervisorBit(3),
+        "1 when the drone can fly: armed, not locked, with a fresh pose (supervisor.info bit 3; deprecated in the stock, still read by cfclient).",
+    ),
+    v(
+        "sys",
+        "isFlying",
+        U8,
+        "-",
+        Var::SupervisorBit(4),
+        "1 while the motors run (supervisor.info bit 4).",
+    ),
+    v(
+        "sys",
+        "isTumbled",
+        U8,
+        "-",
+        Var::SupervisorBit(5),
+        "1 when tilted beyond 60 degrees (supervisor.info bit 5).",
     ),
 ];
 
@@ -404,11 +645,30 @@ pub(crate) struct Context {
     pub(crate) low_battery: bool,
 }
 
+/// The one place where the flight code's values become the stock's units, frames and signs:
+/// radians → degrees, the stock's legacy pitch sign (positive nose up, so the pitch angle and
+/// the pitch rate are negated), world → body-yaw frame for `posCtl.*`, newtons → the stock's
+/// PWM thrust units, supervisor bits → 0/1.
 fn read(var: Var, t: &Telemetry, ctx: &Context) -> Stored {
     use Stored::{Float, Int};
-    let deg = 180.0 / core::f32::consts::PI;
+    let deg = |rad: f32| rad * (180.0 / core::f32::consts::PI);
     let q = t.world_from_body;
     let euler = || q.to_euler_zyx();
+    let axis = |v: crate::math::Vec3, i: u8| match i {
+        0 => v.x,
+        1 => v.y,
+        _ => v.z,
+    };
+    // World x, y turned into the frame of the estimated heading (z unchanged), as the stock's
+    // position controller logs its targets.
+    let body_yaw = |v: crate::math::Vec3, i: u8| {
+        let (s, c) = libm::sincosf(euler().2);
+        match i {
+            0 => c * v.x + s * v.y,
+            1 => -s * v.x + c * v.y,
+            _ => v.z,
+        }
+    };
     match var {
         Var::X => Float(ctx.position_m.x),
         Var::Y => Float(ctx.position_m.y),
@@ -416,10 +676,10 @@ fn read(var: Var, t: &Telemetry, ctx: &Context) -> Stored {
         Var::Vx => Float(t.velocity_m_s.x),
         Var::Vy => Float(t.velocity_m_s.y),
         Var::Vz => Float(t.velocity_m_s.z),
-        Var::Roll => Float(euler().0 * deg),
+        Var::Roll => Float(deg(euler().0)),
         // Stock: "legacy CF2 body coordinate system, where pitch is inverted".
-        Var::Pitch => Float(-euler().1 * deg),
-        Var::Yaw => Float(euler().2 * deg),
+        Var::Pitch => Float(-deg(euler().1)),
+        Var::Yaw => Float(deg(euler().2)),
         Var::Qx => Float(q.x),
         Var::Qy => Float(q.y),
         Var::Qz => Float(q.z),
@@ -429,11 +689,26 @@ fn read(var: Var, t: &Telemetry, ctx: &Context) -> Stored {
         Var::PmState => Int(if ctx.low_battery { 3 } else { 0 }),
         Var::Current => Float(t.current_a),
         Var::SupervisorInfo => Int(i64::from(ctx.supervisor_info)),
+        Var::SupervisorBit(n) => Int(i64::from(
+            ctx.supervisor_info.checked_shr(u32::from(n)).unwrap_or(0) & 1,
+        )),
         Var::MotorPwm(i) => Int(t
             .motor_pwm
             .get(usize::from(i))
             .copied()
             .map_or(0, i64::from)),
+        Var::StockThrust => {
+            let sum: f32 = t.motor_pwm.iter().map(|&p| f32::from(p)).sum();
+            Float(sum / t.motor_pwm.len() as f32)
+        }
+        Var::DesiredRoll => Float(deg(t.attitude_desired.to_euler_zyx().0)),
+        Var::DesiredPitch => Float(-deg(t.attitude_desired.to_euler_zyx().1)),
+        Var::DesiredYaw => Float(deg(t.attitude_desired.to_euler_zyx().2)),
+        Var::DesiredRate(1) => Float(-deg(t.rate_desired_rad_s.y)),
+        Var::DesiredRate(i) => Float(deg(axis(t.rate_desired_rad_s, i))),
+        Var::Gyro(i) => Float(deg(axis(t.gyro_filtered_rad_s, i))),
+        Var::TargetPosition(i) => Float(body_yaw(t.position_desired_m, i)),
+        Var::TargetVelocity(i) => Float(body_yaw(t.velocity_desired_m_s, i)),
         Var::Fex => Float(t.force_estimate_n.x),
         Var::Fey => Float(t.force_estimate_n.y),
         Var::Fez => Float(t.force_estimate_n.z),
@@ -745,6 +1020,92 @@ mod tests {
             }
         }
         assert!(toc_entry(LOG_TOC.len() as u16).is_none());
+    }
+
+    use crate::math::{Quat, Vec3};
+
+    fn value(group: &str, name: &str, t: &Telemetry, ctx: &Context) -> f32 {
+        let d = LOG_TOC
+            .iter()
+            .find(|d| d.group == group && d.name == name)
+            .unwrap_or_else(|| panic!("{group}.{name} not in the TOC"));
+        match read(d.var, t, ctx) {
+            Stored::Float(f) => f,
+            Stored::Int(i) => i as f32,
+        }
+    }
+
+    fn close(a: f32, b: f32) -> bool {
+        (a - b).abs() < 1e-3 * (1.0 + b.abs())
+    }
+
+    /// The stock names carry the stock's units and signs: degrees, deg/s, the legacy pitch
+    /// sign (nose up positive), the body-yaw frame of `posCtl.*`, PWM thrust units.
+    #[test]
+    fn stock_variables_read_in_the_stock_units_and_signs() {
+        let (roll, pitch, yaw) = (0.1f32, 0.2f32, 0.5f32);
+        let t = Telemetry {
+            world_from_body: Quat::from_euler_zyx(roll, pitch, yaw),
+            attitude_desired: Quat::from_euler_zyx(-0.05, 0.15, -0.3),
+            rate_desired_rad_s: Vec3::new(0.5, -0.25, 1.0),
+            gyro_filtered_rad_s: Vec3::new(-1.0, 0.75, 0.1),
+            position_desired_m: Vec3::new(1.0, 2.0, 0.5),
+            velocity_desired_m_s: Vec3::new(-0.5, 0.25, 0.1),
+            motor_pwm: [40000, 42000, 44000, 46000],
+            ..Telemetry::default()
+        };
+        let ctx = Context {
+            position_m: Vec3::ZERO,
+            supervisor_info: 0b1_1000,
+            low_battery: false,
+        };
+        let deg = |r: f32| r.to_degrees();
+        let cases = [
+            ("stabilizer", "roll", deg(roll)),
+            ("stabilizer", "pitch", -deg(pitch)),
+            ("stabilizer", "yaw", deg(yaw)),
+            ("stateEstimate", "pitch", -deg(pitch)),
+            ("stabilizer", "thrust", 43000.0),
+            ("controller", "roll", deg(-0.05)),
+            ("controller", "pitch", -deg(0.15)),
+            ("controller", "yaw", deg(-0.3)),
+            ("controller", "rollRate", deg(0.5)),
+            ("controller", "pitchRate", deg(0.25)),
+            ("controller", "yawRate", deg(1.0)),
+            ("gyro", "x", deg(-1.0)),
+            ("gyro", "y", deg(0.75)),
+            ("gyro", "z", deg(0.1)),
+            // World (1, 2) seen from a heading of 0.5 rad.
+            ("posCtl", "targetX", 0.5f32.cos() + 2.0 * 0.5f32.sin()),
+            ("posCtl", "targetY", -(0.5f32.sin()) + 2.0 * 0.5f32.cos()),
+            ("posCtl", "targetZ", 0.5),
+            (
+                "posCtl",
+                "targetVX",
+                -0.5 * 0.5f32.cos() + 0.25 * 0.5f32.sin(),
+            ),
+            (
+                "posCtl",
+                "targetVY",
+                0.5 * 0.5f32.sin() + 0.25 * 0.5f32.cos(),
+            ),
+            ("posCtl", "targetVZ", 0.1),
+            ("sys", "canfly", 1.0),
+            ("sys", "isFlying", 1.0),
+            ("sys", "isTumbled", 0.0),
+        ];
+        for (group, name, want) in cases {
+            let got = value(group, name, &t, &ctx);
+            assert!(close(got, want), "{group}.{name}: {got}, want {want}");
+        }
+    }
+
+    #[test]
+    fn every_variable_has_a_unit_and_a_sentence() {
+        for d in LOG_TOC {
+            assert!(!d.unit.is_empty(), "{}.{} has no unit", d.group, d.name);
+            assert!(d.doc.ends_with('.'), "{}.{}: {}", d.group, d.name, d.doc);
+        }
     }
 
     #[test]

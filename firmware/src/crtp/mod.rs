@@ -23,8 +23,8 @@
 //! |---|---|---|
 //! | 15 | link: echo, source, sink, null | echo answered; source answers `"Bitcraze Crazyflie"` (cflib's probe); sink and null dropped (null/poll packets are the link layer's) |
 //! | 13 | platform version | protocol version [`PROTOCOL_VERSION`], firmware [`FIRMWARE_VERSION`], device [`DEVICE_TYPE`]; platform commands: arming/recovery as the supervisor (legacy path, no reply), user notification ignored, continuous wave refused |
-//! | 5 | log | TOC ([`LOG_TOC`]), 16 blocks of ≤ 26 value bytes, START (×10 ms) and START_V2 (ms) |
-//! | 2 | param | TOC ([`crate::PARAM_TABLE`] then [`EXTRA_PARAMS`]), read, write, SET_BY_NAME |
+//! | 5 | log | TOC ([`LOG_TOC`]: stock names in the stock's units, and `swarmdeck.*`; `docs/crtp-variables.md`), 16 blocks of ≤ 26 value bytes, START (×10 ms) and START_V2 (ms) |
+//! | 2 | param | TOC ([`crate::PARAM_TABLE`] then [`EXTRA_PARAMS`]: stock ones, deck flags), read, write, SET_BY_NAME |
 //! | 4 | memory | "0 memories" (no trajectory memory); other requests refused |
 //! | 3 | legacy RPYT | manual flight: roll, `−pitch`, `−yaw rate` (the stock's inversions), thrust < 1000 → 0, clamped at 60000 |
 //! | 7 | generic setpoints | position, velocity world (1/8), hover (5/10), full state, manual (angles), stop; z-distance, alt-hold, CPPM and rate-mode manual refused (no such mode in this control law); notify-setpoint-stop hands control back to onboard moves |
@@ -189,6 +189,8 @@ pub struct CrtpDrone {
     blocks: log::Blocks,
     queue: DownlinkQueue,
     group_mask: u8,
+    /// `commander.enHighLevel` as last written (a no-op kept for clients that write it).
+    en_high_level: u8,
     armed: bool,
     /// Tick of the last streamed setpoint taken (priority over the high-level commander).
     stream_tick: Option<u32>,
@@ -213,6 +215,7 @@ impl CrtpDrone {
             blocks: log::Blocks::new(),
             queue: DownlinkQueue::new(),
             group_mask: 0,
+            en_high_level: 1,
             armed: true,
             stream_tick: None,
             velocity_ref: None,
@@ -1028,7 +1031,7 @@ impl CrtpDrone {
     // --- param -----------------------------------------------------------------------------
 
     fn param_value(&self, e: &param::Entry) -> ([u8; 4], usize) {
-        e.value_bytes(self.fw.params(), self.group_mask)
+        e.value_bytes(self.fw.params(), self.group_mask, self.en_high_level)
     }
 
     fn param_read(&mut self, id: u16) -> Result<(), CrtpError> {
@@ -1060,6 +1063,10 @@ impl CrtpDrone {
             }
             (param::Entry::Extra(x), ParamValue::U8(v)) if x.kind == param::Extra::GroupMask => {
                 self.group_mask = v;
+                Ok(())
+            }
+            (param::Entry::Extra(x), ParamValue::U8(v)) if x.kind == param::Extra::EnHighLevel => {
+                self.en_high_level = v;
                 Ok(())
             }
             _ => Err(CrtpError::ReadOnly),
