@@ -45,6 +45,12 @@ pub(crate) struct Env {
     /// Mocap poses reach the firmware as CRTP ext-pose packets (bytes through
     /// [`CrtpDrone::receive`]) instead of directly.
     pub mocap_over_crtp: bool,
+    /// Mocap poses are published to an outside ground station ([`crate::MocapLink::External`]):
+    /// they wait in each drone's queue for [`crate::World::pop_mocap_frame`], the drone gets
+    /// poses only from CRTP packets sent to it, and there is no pose radio.
+    pub mocap_external: bool,
+    /// Physics steps per mocap frame (frame number = step / this).
+    pub mocap_div: u64,
     // --- plant and aerodynamics (issue 9) ---
     /// Cheeseman–Bennett ground effect on.
     pub ground_effect: bool,
@@ -75,6 +81,8 @@ impl Env {
             boxes: c.boxes.clone(),
             zig: Ziggurat::new(),
             mocap_over_crtp: false,
+            mocap_external: false,
+            mocap_div: u64::from((c.physics_hz / c.mocap.rate_hz.max(1)).max(1)),
             ground_effect: c.env.ground_effect,
         }
     }
@@ -469,6 +477,12 @@ impl Drone {
         self.physics_step(env, step, ext_w);
     }
 
+    /// The oldest mocap frame published to the outside that has arrived by `step`
+    /// ([`crate::MocapLink::External`]), with its frame number.
+    pub fn pop_external_mocap(&mut self, step: u64) -> Option<(MocapPose, u32)> {
+        self.mocap.pop_due(step)
+    }
+
     fn mocap_sample(&mut self, env: &Env, step: u64) {
         if self.mocap_occluded {
             return;
@@ -507,15 +521,18 @@ impl Drone {
         if outlier {
             position_m += MocapState::outlier_offset(se, &mut self.rng, &env.zig);
         }
-        // The ground station broadcasts it: the radio may lose it, or delays it.
+        // The ground station broadcasts it: the radio may lose it, or delays it (or, published
+        // to an outside ground station, it arrives there after the mocap's latency).
         self.mocap.send(
             se,
             &mut self.rng,
             step,
+            (step / env.mocap_div) as u32,
             MocapPose {
                 position_m,
                 mocap_from_marker,
             },
+            env.mocap_external,
         );
     }
 
@@ -537,7 +554,10 @@ impl Drone {
 
     fn firmware_tick(&mut self, env: &Env, step: u64) {
         let mut pose = None;
-        while let Some(p) = self.mocap.pop_due(step) {
+        // Published to the outside, frames wait for the caller instead.
+        while !env.mocap_external
+            && let Some((p, _)) = self.mocap.pop_due(step)
+        {
             if env.mocap_over_crtp {
                 self.send_pose_over_crtp(p);
             } else {

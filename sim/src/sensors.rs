@@ -63,6 +63,9 @@ pub(crate) struct SensorEnv {
     pub mocap_rot_noise: f32,
     /// Mocap and radio latency together [physics steps], fractional.
     latency_steps: f32,
+    /// The mocap's own latency, without the pose radio [physics steps], fractional (for a
+    /// stream published to an outside ground station, [`crate::MocapLink::External`]).
+    mocap_latency_steps: f32,
     /// Mocap jitter [physics steps].
     jitter_steps: f32,
     /// Per-frame chance (as a `u32` threshold) that a tracked frame starts a burst.
@@ -94,6 +97,7 @@ impl SensorEnv {
             mocap_pos_noise: c.mocap.position_noise_m,
             mocap_rot_noise: c.mocap.orientation_noise_rad,
             latency_steps: c.mocap.latency_s * steps_per_s + radio.latency_steps(),
+            mocap_latency_steps: c.mocap.latency_s * steps_per_s,
             jitter_steps: c.mocap.jitter_s * steps_per_s,
             burst_start: threshold(per_frame(c.mocap.dropout_rate_hz, frame_hz)),
             burst_stay: threshold(1.0 - 1.0 / mean_frames),
@@ -290,20 +294,24 @@ impl ImuState {
     }
 }
 
-/// One drone's mocap pipeline state: frames in flight and the occlusion burst.
+/// One drone's mocap pipeline state: frames in flight (each with the number of the frame it
+/// was sampled in) and the occlusion burst.
 #[derive(Clone, Debug)]
 pub(crate) struct MocapState {
-    queue: DelayLine<MocapPose, MOCAP_QUEUE_CAPACITY>,
+    queue: DelayLine<(MocapPose, u32), MOCAP_QUEUE_CAPACITY>,
     in_burst: bool,
 }
 
 impl MocapState {
     pub fn new() -> Self {
         Self {
-            queue: DelayLine::new(MocapPose {
-                position_m: Vec3::ZERO,
-                mocap_from_marker: Quat::IDENTITY,
-            }),
+            queue: DelayLine::new((
+                MocapPose {
+                    position_m: Vec3::ZERO,
+                    mocap_from_marker: Quat::IDENTITY,
+                },
+                0,
+            )),
             in_burst: false,
         }
     }
@@ -337,18 +345,22 @@ impl MocapState {
         Vec3::new(a, b, c).try_normalize().unwrap_or(Vec3::Z) * env.outlier_m
     }
 
-    /// Sends a frame sampled at `step` through the radio into the queue: lost with the radio's
-    /// chance, otherwise due at `step + latency + U(0, jitter) + radio latency` (rounded up to
-    /// a step), never before the frame before it.
+    /// Sends frame number `frame`, sampled at `step`, through the radio into the queue: lost
+    /// with the radio's chance, otherwise due at `step + latency + U(0, jitter) + radio
+    /// latency` (rounded up to a step), never before the frame before it. With `external`
+    /// (the stream goes to an outside ground station, whose own radio carries it on) there is
+    /// no pose radio: nothing is lost and only the mocap's latency and jitter apply.
     #[inline]
     pub fn send(
         &mut self,
         env: &SensorEnv,
         rng: &mut Xoshiro256PlusPlus,
         step: u64,
+        frame: u32,
         pose: MocapPose,
+        external: bool,
     ) {
-        if env.radio.lost(rng) {
+        if !external && env.radio.lost(rng) {
             return;
         }
         let jitter = if env.jitter_steps > 0.0 {
@@ -356,13 +368,18 @@ impl MocapState {
         } else {
             0.0
         };
+        let latency = if external {
+            env.mocap_latency_steps
+        } else {
+            env.latency_steps
+        };
         self.queue
-            .push(step + ceil_steps(env.latency_steps + jitter), pose);
+            .push(step + ceil_steps(latency + jitter), (pose, frame));
     }
 
-    /// The oldest frame due at or before `step`, removed.
+    /// The oldest frame due at or before `step`, removed, with its frame number.
     #[inline]
-    pub fn pop_due(&mut self, step: u64) -> Option<MocapPose> {
+    pub fn pop_due(&mut self, step: u64) -> Option<(MocapPose, u32)> {
         self.queue.pop_due(step)
     }
 }

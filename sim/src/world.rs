@@ -16,7 +16,7 @@ use crate::drone::{Drone, Env, NO_ISLAND, PushProfile, StepPlan, pair_force, run
 use rayon::prelude::*;
 use swarmdeck_firmware::crtp::{CrtpDrone, CrtpError};
 use swarmdeck_firmware::math::{Quat, Vec3};
-use swarmdeck_firmware::{Command, CommandError, Event, Firmware, TickInput};
+use swarmdeck_firmware::{Command, CommandError, Event, Firmware, MocapPose, TickInput};
 use swarmdeck_protocol::RawPacket;
 
 /// The drone–drone broad phase (and so the islands) is refreshed every this many firmware ticks
@@ -115,6 +115,12 @@ pub enum MocapLink {
     /// and quaternion as floats) and its bytes are handed to the drone's CRTP side, which feeds
     /// the firmware on its next tick.
     Crtp,
+    /// Published to an outside ground station, as a motion-capture system's stream: each pose,
+    /// when it arrives (after the mocap's latency, jitter, noise, outliers and dropouts; no
+    /// pose radio), waits for [`World::pop_mocap_frame`]. The drones get poses only from CRTP
+    /// packets someone sends them (`swarmdeck sim --mocap-out` and the mission server in real
+    /// mode).
+    External,
 }
 
 /// Why [`World::crtp_receive`] refused a packet.
@@ -341,7 +347,9 @@ impl World {
 
     /// How mocap poses reach the drones.
     pub fn mocap_link(&self) -> MocapLink {
-        if self.env.mocap_over_crtp {
+        if self.env.mocap_external {
+            MocapLink::External
+        } else if self.env.mocap_over_crtp {
             MocapLink::Crtp
         } else {
             MocapLink::Direct
@@ -351,7 +359,20 @@ impl World {
     /// Sets how mocap poses reach the drones, from the next firmware tick on. Poses already
     /// sampled and in flight are delivered the new way.
     pub fn set_mocap_link(&mut self, link: MocapLink) {
-        self.env.mocap_over_crtp = link == MocapLink::Crtp;
+        self.env.mocap_over_crtp = matches!(link, MocapLink::Crtp | MocapLink::External);
+        self.env.mocap_external = link == MocapLink::External;
+    }
+
+    /// With [`MocapLink::External`]: drone `drone`'s oldest mocap frame that has arrived by
+    /// now (the current step), removed, with its frame number (the step it was sampled at
+    /// divided by the physics steps per frame; occluded frames are missing, so a gap in the
+    /// numbers is a dropout). `None` when none is due, for no such drone, or with another link.
+    pub fn pop_mocap_frame(&mut self, drone: usize) -> Option<(MocapPose, u32)> {
+        if !self.env.mocap_external {
+            return None;
+        }
+        let step = self.step_count();
+        self.drones.get_mut(drone)?.pop_external_mocap(step)
     }
 
     /// Mocap poses drone `drone`'s CRTP side refused ([`MocapLink::Crtp`] only; a pose 1 km

@@ -416,3 +416,71 @@ fn the_defaults_are_the_documented_figures() {
     assert_eq!((r.loss, r.latency_s), (RADIO_LOSS, RADIO_LATENCY_S));
     assert!(World::new(WorldConfig::default(), &grid(2)).is_ok());
 }
+
+#[test]
+fn an_external_mocap_stream_has_the_mocap_latency_and_jitter_but_no_pose_radio() {
+    // Published to an outside ground station: the world's pose radio (lossy, slow) must not
+    // apply, the mocap's own latency and jitter must, frames are numbered by their sampling
+    // step, and the drone itself gets no pose unless someone sends it one.
+    let config = WorldConfig {
+        mocap: MocapConfig {
+            latency_s: 0.004,
+            jitter_s: 0.004,
+            ..MocapConfig::ideal(250)
+        },
+        radio: LinkConfig {
+            loss: 0.5,
+            latency_s: 0.01,
+        },
+        ..WorldConfig::ideal()
+    };
+    let mut w = world(config, &[DroneSpawn::at(Vec3::new(0.0, 0.0, 1000.0))]);
+    w.set_mocap_link(MocapLink::External);
+    assert_eq!(w.mocap_link(), MocapLink::External);
+    overrides(&mut w, [0; 4]);
+    let mut truth: Vec<f32> = Vec::new();
+    let mut got = Vec::new();
+    for _ in 0..4000u64 {
+        truth.push(gt(&w, 0).position_m.z);
+        w.step();
+        let now = w.step_count();
+        while let Some((pose, frame)) = w.pop_mocap_frame(0) {
+            // At first the falling z is the same for several steps: matched from 0.2 s on.
+            let from = truth.len().saturating_sub(60);
+            let sampled = truth[from..]
+                .iter()
+                .rposition(|&z| z == pose.position_m.z)
+                .map(|k| (from + k) as u64)
+                .expect("a pose matches the truth it was sampled from");
+            if now > 200 {
+                got.push((sampled, now, frame));
+            }
+        }
+        assert!(
+            w.last_tick_input(0).is_none_or(|t| t.pose.is_none()),
+            "the drone got a pose nobody sent"
+        );
+    }
+    // 250 Hz for 3.8 s, none lost (no radio), minus those still in flight.
+    assert!(got.len() >= 945, "{} frames", got.len());
+    let mut delays = [0u32; 16];
+    for pair in got.windows(2) {
+        assert_eq!(pair[1].2, pair[0].2 + 1, "frame numbers: {pair:?}");
+        assert!(pair[1].1 >= pair[0].1, "frames overtook: {pair:?}");
+    }
+    for &(sampled, arrived, frame) in &got {
+        assert_eq!(u64::from(frame) * 4, sampled, "frame number of step {sampled}");
+        // Popped after the step that ends at `arrived`: latency 4 steps + U(0, 4).
+        let d = arrived - sampled;
+        assert!((4..=9).contains(&d), "delay {d} steps");
+        delays[d as usize] += 1;
+    }
+    assert!(
+        delays[4..=9].iter().filter(|&&n| n > 50).count() >= 4,
+        "jitter spreads the delays: {delays:?}"
+    );
+    // Other links have nothing to pop.
+    w.set_mocap_link(MocapLink::Crtp);
+    w.step();
+    assert!(w.pop_mocap_frame(0).is_none());
+}
