@@ -140,8 +140,18 @@ struct SimArgs {
     /// RNG seed of the world.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Play the motion-capture system for a ground station: publish the drones' mocap frames
+    /// (the world's mocap noise, latency, jitter, dropouts) as a Vicon UDP object stream to
+    /// vicon-udp://HOST:PORT, bodies cf0, cf1, …, instead of sending the drones their poses
+    /// (docs/mocap-stream.md).
+    #[arg(long = "mocap-out", value_name = "URI", value_parser = parse_mocap_out_arg)]
+    mocap_out: Option<std::net::SocketAddr>,
     #[command(flatten)]
     world: WorldArgs,
+}
+
+fn parse_mocap_out_arg(text: &str) -> Result<std::net::SocketAddr, String> {
+    sim_serve::parse_mocap_out(text).map_err(|e| e.to_string())
 }
 
 impl SimArgs {
@@ -151,6 +161,7 @@ impl SimArgs {
             base_port: self.crtp_udp,
             seed: self.seed,
             world: self.world.world_config(None)?,
+            mocap_out: self.mocap_out,
         })
     }
 }
@@ -330,9 +341,13 @@ fn run_sim(args: &SimArgs) -> Result<()> {
         let server = SimServer::bind(config.clone()).await?;
         let mut stdout = std::io::stdout().lock();
         let drones = if config.drones == 1 { "drone" } else { "drones" };
+        let mocap = match config.mocap_out {
+            Some(dest) => format!("mocap published as Vicon UDP to {dest} (bodies cf0…), no poses sent to the drones"),
+            None => "mocap poses sent over CRTP".to_owned(),
+        };
         writeln!(
             stdout,
-            "swarmdeck sim: {} {drones}, seed {}, paced to wall-clock time, mocap poses sent over CRTP",
+            "swarmdeck sim: {} {drones}, seed {}, paced to wall-clock time, {mocap}",
             config.drones, config.seed
         )?;
         for (i, uri) in server.uris().iter().enumerate() {
@@ -344,7 +359,7 @@ fn run_sim(args: &SimArgs) -> Result<()> {
         drop(stdout);
         let stats = server.run(shutdown_signal()).await;
         eprintln!(
-            "swarmdeck sim: stopped after {:.3} s simulated; datagrams in {}, out {}, null probes {}, malformed {}, refused {}, send failures {}, lag drops {}",
+            "swarmdeck sim: stopped after {:.3} s simulated; datagrams in {}, out {}, null probes {}, malformed {}, refused {}, send failures {}, lag drops {}, mocap packets {} ({} failed)",
             stats.sim_time_ms as f64 / 1000.0,
             stats.datagrams_in,
             stats.datagrams_out,
@@ -352,7 +367,9 @@ fn run_sim(args: &SimArgs) -> Result<()> {
             stats.malformed,
             stats.refused,
             stats.send_failed,
-            stats.lag_drops
+            stats.lag_drops,
+            stats.mocap_packets,
+            stats.mocap_send_failed
         );
         Ok(())
     })
@@ -853,7 +870,23 @@ mod tests {
                 base_port: 19850,
                 seed: 7,
                 world: swarmdeck_sim::WorldConfig::default(),
+                mocap_out: None,
             }
+        );
+        let cli = parse(&[
+            "sim",
+            "--crtp-udp",
+            "19850",
+            "--mocap-out",
+            "vicon-udp://127.0.0.1:51009",
+        ])
+        .unwrap();
+        let Some(Command::Sim(args)) = cli.command else {
+            panic!("not a sim command");
+        };
+        assert_eq!(
+            args.config().unwrap().mocap_out,
+            Some("127.0.0.1:51009".parse().unwrap())
         );
         assert!(args.config().unwrap().validate().is_ok());
         for bad in [
@@ -861,6 +894,7 @@ mod tests {
             &["sim", "--crtp-udp", "0"],
             &["sim", "--crtp-udp", "65536"],
             &["sim", "--crtp-udp", "19850", "--drones", "0"],
+            &["sim", "--crtp-udp", "19850", "--mocap-out", "natnet://127.0.0.1"],
             &["sim", "--crtp-udp", "19850", "--drones", "101"],
         ] {
             assert_eq!(parse(bad).unwrap_err().exit_code(), 2, "{bad:?}");

@@ -6,6 +6,15 @@
 //! ext-pose packets ([`swarmdeck_sim::MocapLink::Crtp`]), after the simulated mocap's latency,
 //! noise and dropouts, as a ground station would send them.
 //!
+//! With `--mocap-out vicon-udp://HOST:PORT` the simulator plays a motion-capture system
+//! instead, for an outside ground station (the mission server in real mode,
+//! `swarmdeck --link udp://… --mocap vicon-udp://:PORT`): the drones get no poses from the
+//! simulator ([`swarmdeck_sim::MocapLink::External`]), only from CRTP packets sent to them,
+//! and every mocap frame, when it arrives (after the world's mocap latency, jitter, noise,
+//! outliers and dropouts: the `mocap.*` keys of the world file; no pose radio), is sent as a
+//! Vicon Tracker UDP object-stream packet to `HOST:PORT`, the drones named `cf0`, `cf1`, …
+//! (`docs/mocap-stream.md`).
+//!
 //! # The UDP side, as cflib 0.1.34's UDP driver expects it
 //! Read from its driver and checked against it (`server/tests/cflib_interop.rs`):
 //! - One CRTP packet (header byte, 0..=30 payload bytes) per datagram, both ways; no framing,
@@ -28,7 +37,8 @@
 //! stopped, the machine overloaded) is dropped instead of being caught up, and counted.
 
 use std::future::Future;
-use std::net::{Ipv4Addr, SocketAddr};
+use std::collections::BTreeMap;
+use std::net::{IpAddr, Ipv4Addr, SocketAddr};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -40,6 +50,8 @@ use tokio::net::UdpSocket;
 use tokio::sync::mpsc;
 
 use crate::link::{is_null_header, null_packet};
+use crate::mocap::vicon::{self, ViconObject, ViconPacket};
+use crate::mocap::{MocapBody, MocapUri};
 
 /// Most drones one `swarmdeck sim` serves.
 pub const MAX_DRONES: usize = 100;
@@ -81,6 +93,47 @@ pub enum SimServeError {
     /// The world could not be built.
     #[error("building the world: {0}")]
     World(#[from] swarmdeck_sim::ConfigError),
+    /// The socket for the mocap stream could not be bound.
+    #[error("binding a UDP socket for --mocap-out")]
+    MocapBind(#[source] std::io::Error),
+}
+
+/// Why a `--mocap-out` value was refused.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum MocapOutError {
+    /// Not a motion-capture URI.
+    #[error("{0}")]
+    Uri(String),
+    /// A source kind that is not published.
+    #[error(
+        "only vicon-udp://HOST:PORT is published (a NatNet server needs its command channel \
+         and model descriptions, not done); got {0}"
+    )]
+    Unsupported(String),
+    /// Port 0.
+    #[error("{0}: the port must not be 0")]
+    NoPort(String),
+}
+
+/// Where `swarmdeck sim` publishes its mocap stream: `vicon-udp://HOST:PORT` (a host of
+/// `0.0.0.0` or none means `127.0.0.1`; the port defaults to Tracker's 51001; a multicast
+/// group is fine).
+pub fn parse_mocap_out(text: &str) -> Result<SocketAddr, MocapOutError> {
+    let uri: MocapUri = text
+        .parse()
+        .map_err(|e: crate::mocap::MocapUriError| MocapOutError::Uri(e.to_string()))?;
+    let MocapUri::ViconUdp(c) = uri else {
+        return Err(MocapOutError::Unsupported(text.to_owned()));
+    };
+    if c.port == 0 {
+        return Err(MocapOutError::NoPort(text.to_owned()));
+    }
+    let ip = if c.addr.is_unspecified() {
+        IpAddr::V4(Ipv4Addr::LOCALHOST)
+    } else {
+        c.addr
+    };
+    Ok(SocketAddr::new(ip, c.port))
 }
 
 /// What to serve.
@@ -95,6 +148,9 @@ pub struct SimServeConfig {
     /// The world's models (`swarmdeck sim --world FILE --set ...`); its seed is replaced by
     /// [`Self::seed`].
     pub world: WorldConfig,
+    /// Publish the mocap as a Vicon UDP stream to this address instead of sending the drones
+    /// their poses ([`parse_mocap_out`]).
+    pub mocap_out: Option<SocketAddr>,
 }
 
 impl SimServeConfig {
@@ -123,7 +179,7 @@ impl SimServeConfig {
     }
 
     /// The world this server runs: the default (noisy) models, the `full` controller, mocap
-    /// over CRTP.
+    /// over CRTP (or published, with [`Self::mocap_out`]).
     pub fn world(&self) -> Result<World, SimServeError> {
         self.validate()?;
         let spawns: Vec<DroneSpawn> = (0..self.drones)
@@ -137,7 +193,11 @@ impl SimServeConfig {
             ..self.world.clone()
         };
         let mut world = World::new(config, &spawns)?;
-        world.set_mocap_link(MocapLink::Crtp);
+        world.set_mocap_link(if self.mocap_out.is_some() {
+            MocapLink::External
+        } else {
+            MocapLink::Crtp
+        });
         Ok(world)
     }
 }
@@ -161,6 +221,10 @@ pub struct SimServeStats {
     pub send_failed: u64,
     /// Times the loop fell more than [`MAX_LAG_S`] behind and dropped the lag.
     pub lag_drops: u64,
+    /// Mocap packets sent (`--mocap-out`).
+    pub mocap_packets: u64,
+    /// Mocap packets that could not be sent.
+    pub mocap_send_failed: u64,
 }
 
 /// One datagram from a drone's socket.
@@ -178,6 +242,14 @@ pub struct SimServer {
     sockets: Vec<Arc<UdpSocket>>,
     peers: Vec<Option<SocketAddr>>,
     stats: SimServeStats,
+    /// The mocap stream's socket and destination.
+    mocap_out: Option<(UdpSocket, SocketAddr)>,
+}
+
+/// The name of drone `i`'s body in the published mocap stream (the mission server maps a name
+/// ending in `i` to drone `i`).
+pub fn body_name(i: usize) -> String {
+    format!("cf{i}")
 }
 
 impl SimServer {
@@ -196,6 +268,20 @@ impl SimServer {
                 })?;
             sockets.push(Arc::new(socket));
         }
+        let mocap_out = match config.mocap_out {
+            Some(dest) => {
+                let local: SocketAddr = if dest.is_ipv4() {
+                    (Ipv4Addr::UNSPECIFIED, 0).into()
+                } else {
+                    (std::net::Ipv6Addr::UNSPECIFIED, 0).into()
+                };
+                let socket = UdpSocket::bind(local)
+                    .await
+                    .map_err(SimServeError::MocapBind)?;
+                Some((socket, dest))
+            }
+            None => None,
+        };
         let drones = config.drones;
         Ok(Self {
             config,
@@ -203,6 +289,7 @@ impl SimServer {
             peers: vec![None; drones],
             sockets,
             stats: SimServeStats::default(),
+            mocap_out,
         })
     }
 
@@ -265,6 +352,7 @@ impl SimServer {
                     for drone in 0..self.sockets.len() {
                         self.flush(drone);
                     }
+                    self.publish_mocap();
                 }
             }
         }
@@ -273,6 +361,45 @@ impl SimServer {
         }
         self.stats.sim_time_ms = (self.world.time_s() * 1000.0) as u64;
         self.stats
+    }
+
+    /// Sends the mocap frames that arrived by now (`--mocap-out`): one Vicon packet per frame
+    /// number, with the drones whose frame it is (an occluded drone is left out of its frame).
+    fn publish_mocap(&mut self) {
+        let Some((socket, dest)) = &self.mocap_out else {
+            return;
+        };
+        let mut frames: BTreeMap<u32, Vec<ViconObject>> = BTreeMap::new();
+        for drone in 0..self.config.drones {
+            while let Some((pose, frame)) = self.world.pop_mocap_frame(drone) {
+                let q = pose.mocap_from_marker;
+                let body = MocapBody::new(
+                    body_name(drone),
+                    pose.position_m.to_array(),
+                    Some([q.x, q.y, q.z, q.w]),
+                    true,
+                );
+                frames
+                    .entry(frame)
+                    .or_default()
+                    .push(ViconObject::from_body(&body));
+            }
+        }
+        for (frame_number, objects) in frames {
+            let packet = ViconPacket {
+                frame_number,
+                objects,
+            };
+            // At most MAX_DRONES objects with short names: always encodable.
+            let Ok(bytes) = vicon::encode_packet(&packet) else {
+                self.stats.mocap_send_failed += 1;
+                continue;
+            };
+            match socket.try_send_to(&bytes, *dest) {
+                Ok(_) => self.stats.mocap_packets += 1,
+                Err(_) => self.stats.mocap_send_failed += 1,
+            }
+        }
     }
 
     fn handle(&mut self, msg: Inbound) {
@@ -356,7 +483,78 @@ mod tests {
             base_port,
             seed: 1,
             world: WorldConfig::default(),
+            mocap_out: None,
         }
+    }
+
+    #[test]
+    fn mocap_out_takes_vicon_destinations_only() {
+        assert_eq!(
+            parse_mocap_out("vicon-udp://127.0.0.1:51002"),
+            Ok("127.0.0.1:51002".parse().unwrap())
+        );
+        assert_eq!(
+            parse_mocap_out("vicon-udp://:6000"),
+            Ok("127.0.0.1:6000".parse().unwrap())
+        );
+        assert_eq!(
+            parse_mocap_out("vicon-udp://239.0.0.7:6000"),
+            Ok("239.0.0.7:6000".parse().unwrap())
+        );
+        for (bad, says) in [
+            ("natnet://127.0.0.1", "only vicon-udp"),
+            ("replay:x.jsonl", "only vicon-udp"),
+            ("vicon-udp://127.0.0.1:0", "port"),
+            ("tcp://x", ""),
+        ] {
+            let err = parse_mocap_out(bad).unwrap_err().to_string();
+            assert!(err.contains(says), "{bad}: {err}");
+        }
+    }
+
+    #[tokio::test]
+    async fn mocap_out_streams_every_drone_as_vicon_packets() {
+        let rx = UdpSocket::bind("127.0.0.1:0").await.unwrap();
+        let probe = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+        let port = probe.local_addr().unwrap().port();
+        drop(probe);
+        let mut c = config(3, port);
+        c.mocap_out = Some(rx.local_addr().unwrap());
+        let server = SimServer::bind(c.clone()).await.unwrap();
+        assert_eq!(server.world().mocap_link(), MocapLink::External);
+        let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
+        let run = tokio::spawn(server.run(async {
+            let _ = stop_rx.await;
+        }));
+        let mut buf = [0u8; 2048];
+        let mut seen = [0usize; 3];
+        let mut frames = Vec::new();
+        while frames.len() < 200 {
+            let n = tokio::time::timeout(Duration::from_secs(5), rx.recv(&mut buf))
+                .await
+                .expect("mocap packets keep coming")
+                .unwrap();
+            let packet = vicon::parse_packet(&buf[..n]).unwrap();
+            frames.push(packet.frame_number);
+            for o in &packet.objects {
+                let i: usize = o.name.strip_prefix("cf").unwrap().parse().unwrap();
+                let b = o.to_body();
+                let (x, y) = c.spawn_xy(i);
+                // Resting on the ground at the spawn point, within the noise (and an outlier).
+                assert!(
+                    (b.position_m[0] - x).abs() < 0.05 && (b.position_m[1] - y).abs() < 0.05,
+                    "{b:?}"
+                );
+                assert!(b.position_m[2] < 0.1 && b.tracked, "{b:?}");
+                seen[i] += 1;
+            }
+        }
+        // 250 Hz frames, in order, every drone in most of them (dropouts are rare).
+        assert!(frames.windows(2).all(|w| w[1] > w[0]), "{frames:?}");
+        assert!(seen.iter().all(|&n| n > 150), "{seen:?}");
+        let _ = stop_tx.send(());
+        let stats = run.await.unwrap();
+        assert!(stats.mocap_packets >= 200 && stats.mocap_send_failed == 0, "{stats:?}");
     }
 
     #[test]

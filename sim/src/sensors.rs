@@ -66,6 +66,8 @@ pub(crate) struct SensorEnv {
     /// The mocap's own latency, without the pose radio [physics steps], fractional (for a
     /// stream published to an outside ground station, [`crate::MocapLink::External`]).
     mocap_latency_steps: f32,
+    /// The world's seed, for the per-frame jitter of a published stream.
+    seed: u64,
     /// Mocap jitter [physics steps].
     jitter_steps: f32,
     /// Per-frame chance (as a `u32` threshold) that a tracked frame starts a burst.
@@ -98,6 +100,7 @@ impl SensorEnv {
             mocap_rot_noise: c.mocap.orientation_noise_rad,
             latency_steps: c.mocap.latency_s * steps_per_s + radio.latency_steps(),
             mocap_latency_steps: c.mocap.latency_s * steps_per_s,
+            seed: c.seed,
             jitter_steps: c.mocap.jitter_s * steps_per_s,
             burst_start: threshold(per_frame(c.mocap.dropout_rate_hz, frame_hz)),
             burst_stay: threshold(1.0 - 1.0 / mean_frames),
@@ -294,6 +297,14 @@ impl ImuState {
     }
 }
 
+/// A well-mixed 64-bit hash of a seed and a frame number (SplitMix64's finaliser).
+fn frame_hash(seed: u64, frame: u32) -> u64 {
+    let mut z = seed ^ u64::from(frame).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
 /// One drone's mocap pipeline state: frames in flight (each with the number of the frame it
 /// was sampled in) and the occlusion burst.
 #[derive(Clone, Debug)]
@@ -363,10 +374,15 @@ impl MocapState {
         if !external && env.radio.lost(rng) {
             return;
         }
-        let jitter = if env.jitter_steps > 0.0 {
-            (rng.next_u32() >> 8) as f32 * (1.0 / 16_777_216.0) * env.jitter_steps
-        } else {
+        let jitter = if env.jitter_steps <= 0.0 {
             0.0
+        } else if external {
+            // A motion-capture system processes a frame as a whole: its jitter is the same
+            // for every body, drawn from the frame number and the seed (no shared state), so
+            // each frame goes out in one packet.
+            (frame_hash(env.seed, frame) >> 40) as f32 * (1.0 / 16_777_216.0) * env.jitter_steps
+        } else {
+            (rng.next_u32() >> 8) as f32 * (1.0 / 16_777_216.0) * env.jitter_steps
         };
         let latency = if external {
             env.mocap_latency_steps

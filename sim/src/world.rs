@@ -117,7 +117,8 @@ pub enum MocapLink {
     Crtp,
     /// Published to an outside ground station, as a motion-capture system's stream: each pose,
     /// when it arrives (after the mocap's latency, jitter, noise, outliers and dropouts; no
-    /// pose radio), waits for [`World::pop_mocap_frame`]. The drones get poses only from CRTP
+    /// pose radio), waits for [`World::pop_mocap_frame`]. The jitter is drawn per frame, the
+    /// same for every drone, as a system that processes a frame as a whole has it. The drones get poses only from CRTP
     /// packets someone sends them (`swarmdeck sim --mocap-out` and the mission server in real
     /// mode).
     External,

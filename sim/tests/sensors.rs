@@ -434,7 +434,13 @@ fn an_external_mocap_stream_has_the_mocap_latency_and_jitter_but_no_pose_radio()
         },
         ..WorldConfig::ideal()
     };
-    let mut w = world(config, &[DroneSpawn::at(Vec3::new(0.0, 0.0, 1000.0))]);
+    let mut w = world(
+        config,
+        &[
+            DroneSpawn::at(Vec3::new(0.0, 0.0, 1000.0)),
+            DroneSpawn::at(Vec3::new(5.0, 0.0, 1000.0)),
+        ],
+    );
     w.set_mocap_link(MocapLink::External);
     assert_eq!(w.mocap_link(), MocapLink::External);
     overrides(&mut w, [0; 4]);
@@ -444,7 +450,14 @@ fn an_external_mocap_stream_has_the_mocap_latency_and_jitter_but_no_pose_radio()
         truth.push(gt(&w, 0).position_m.z);
         w.step();
         let now = w.step_count();
+        // A frame's jitter is the frame's, not the drone's: both drones' copies arrive together.
+        let mut other = Vec::new();
+        while let Some((_, frame)) = w.pop_mocap_frame(1) {
+            other.push(frame);
+        }
+        let mut mine = Vec::new();
         while let Some((pose, frame)) = w.pop_mocap_frame(0) {
+            mine.push(frame);
             // At first the falling z is the same for several steps: matched from 0.2 s on.
             let from = truth.len().saturating_sub(60);
             let sampled = truth[from..]
@@ -456,6 +469,7 @@ fn an_external_mocap_stream_has_the_mocap_latency_and_jitter_but_no_pose_radio()
                 got.push((sampled, now, frame));
             }
         }
+        assert_eq!(mine, other, "step {now}: frames of the two drones");
         assert!(
             w.last_tick_input(0).is_none_or(|t| t.pose.is_none()),
             "the drone got a pose nobody sent"

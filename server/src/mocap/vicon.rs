@@ -78,6 +78,92 @@ pub fn euler_xyz_to_quat_xyzw(rx: f64, ry: f64, rz: f64) -> [f64; 4] {
     ]
 }
 
+/// The static-XYZ angles `[rx, ry, rz]` [rad] of the unit quaternion `[x, y, z, w]`: the
+/// inverse of [`euler_xyz_to_quat_xyzw`] (`ry` within ±π/2; at ±π/2 exactly, the gimbal lock,
+/// `rx` is 0 and `rz` carries the rest). A non-unit quaternion is normalised first.
+pub fn quat_xyzw_to_euler_xyz([x, y, z, w]: [f64; 4]) -> [f64; 3] {
+    let n = (x * x + y * y + z * z + w * w).sqrt();
+    let (x, y, z, w) = if n > 0.0 && n.is_finite() {
+        (x / n, y / n, z / n, w / n)
+    } else {
+        (0.0, 0.0, 0.0, 1.0)
+    };
+    // R = Rz·Ry·Rx: R20 = −sin ry, R21 = cos ry sin rx, R22 = cos ry cos rx,
+    // R10 = cos ry sin rz, R00 = cos ry cos rz.
+    let r20 = 2.0 * (x * z - w * y);
+    let r21 = 2.0 * (y * z + w * x);
+    let r22 = 1.0 - 2.0 * (x * x + y * y);
+    // atan2 rather than asin: accurate near ±π/2 too.
+    let ry = (-r20).atan2(r21.hypot(r22));
+    if r21.hypot(r22) < 1e-9 {
+        // Gimbal lock: only rz ∓ rx is defined; rx = 0. R01 = sin(rx)sin(ry)cos(rz) −
+        // cos(rx)sin(rz) = −sin rz, R11 = cos rz there.
+        let r01 = 2.0 * (x * y - w * z);
+        let r11 = 1.0 - 2.0 * (x * x + z * z);
+        return [0.0, ry, (-r01).atan2(r11)];
+    }
+    let rx = r21.atan2(r22);
+    let rz = (2.0 * (x * y + w * z)).atan2(1.0 - 2.0 * (y * y + z * z));
+    [rx, ry, rz]
+}
+
+impl ViconObject {
+    /// The object of `body` (metres and a quaternion) as Tracker sends it: millimetres and
+    /// static-XYZ angles; an untracked body (or one without orientation, when untracked) is
+    /// all zeros, as Tracker sends it. The inverse of [`ViconObject::to_body`].
+    pub fn from_body(body: &MocapBody) -> Self {
+        if !body.tracked {
+            return Self {
+                name: body.name.clone(),
+                translation_mm: [0.0; 3],
+                rotation_xyz_rad: [0.0; 3],
+            };
+        }
+        let q = body.quat_xyzw.map_or([0.0, 0.0, 0.0, 1.0], |q| q.map(f64::from));
+        Self {
+            name: body.name.clone(),
+            translation_mm: body.position_m.map(|m| f64::from(m) * 1000.0),
+            rotation_xyz_rad: quat_xyzw_to_euler_xyz(q),
+        }
+    }
+}
+
+/// Why a packet cannot be encoded.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ViconEncodeError {
+    /// More objects than the one-byte item count holds.
+    #[error("{0} objects: a Vicon packet holds at most 255")]
+    TooManyObjects(usize),
+    /// A name longer than the 24-byte field (with no room for its NUL) or with a NUL in it.
+    #[error("object name {0:?}: at most 23 bytes and no NUL")]
+    BadName(String),
+}
+
+/// Encodes one UDP datagram of the object stream: the inverse of [`parse_packet`] (see the
+/// module docs for the layout). Names are NUL-padded to 24 bytes.
+pub fn encode_packet(packet: &ViconPacket) -> Result<Vec<u8>, ViconEncodeError> {
+    let count = u8::try_from(packet.objects.len())
+        .map_err(|_| ViconEncodeError::TooManyObjects(packet.objects.len()))?;
+    let mut out = Vec::with_capacity(5 + packet.objects.len() * (3 + OBJECT_DATA_BYTES));
+    out.extend_from_slice(&packet.frame_number.to_le_bytes());
+    out.push(count);
+    for o in &packet.objects {
+        let name = o.name.as_bytes();
+        if name.len() >= NAME_BYTES || name.contains(&0) {
+            return Err(ViconEncodeError::BadName(o.name.clone()));
+        }
+        out.push(ITEM_OBJECT);
+        out.extend_from_slice(&(OBJECT_DATA_BYTES as u16).to_le_bytes());
+        let mut field = [0u8; NAME_BYTES];
+        field[..name.len()].copy_from_slice(name);
+        out.extend_from_slice(&field);
+        for v in o.translation_mm.iter().chain(&o.rotation_xyz_rad) {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    Ok(out)
+}
+
 /// Parses one UDP datagram of the object stream.
 pub fn parse_packet(bytes: &[u8]) -> Result<ViconPacket, MocapParseError> {
     let mut r = Reader::new(bytes);
@@ -223,6 +309,103 @@ mod tests {
         assert!(matches!(
             parse_packet(&p),
             Err(MocapParseError::BadCount { .. })
+        ));
+    }
+
+    #[test]
+    fn angles_of_a_quaternion_invert_the_quaternion_of_angles() {
+        let mut cases = vec![
+            (0.0, 0.0, 0.0),
+            (0.3, -0.7, 2.1),
+            (-3.0, 1.2, -3.1),
+            (1.0, 1.5707, 0.5),
+        ];
+        // A deterministic spread over the whole range (ry within ±π/2).
+        for k in 0..200 {
+            let t = f64::from(k);
+            cases.push((
+                (t * 0.731).sin() * 3.1,
+                (t * 0.377).cos() * 1.55,
+                (t * 1.913).sin() * 3.1,
+            ));
+        }
+        for (rx, ry, rz) in cases {
+            let q = euler_xyz_to_quat_xyzw(rx, ry, rz);
+            let [ax, ay, az] = quat_xyzw_to_euler_xyz(q);
+            assert!(
+                (ax - rx).abs() < 1e-6 && (ay - ry).abs() < 1e-6 && (az - rz).abs() < 1e-6,
+                "({rx}, {ry}, {rz}) -> {q:?} -> ({ax}, {ay}, {az})"
+            );
+        }
+        // Gimbal lock: another triple, the same rotation.
+        let q = euler_xyz_to_quat_xyzw(0.4, std::f64::consts::FRAC_PI_2, 1.0);
+        let [ax, ay, az] = quat_xyzw_to_euler_xyz(q);
+        let back = euler_xyz_to_quat_xyzw(ax, ay, az);
+        let d: f64 = back.iter().zip(&q).map(|(a, b)| (a - b).abs()).sum();
+        assert!(d < 1e-7, "{ax} {ay} {az}: {back:?} vs {q:?}");
+        // −q and a scaled q are the same rotation.
+        let q = euler_xyz_to_quat_xyzw(0.3, -0.7, 2.1);
+        let neg = quat_xyzw_to_euler_xyz(q.map(|v| -2.0 * v));
+        assert!(close(euler_xyz_to_quat_xyzw(neg[0], neg[1], neg[2]), q));
+    }
+
+    #[test]
+    fn encoded_packets_parse_back_to_the_same_bodies() {
+        let h = std::f32::consts::FRAC_1_SQRT_2;
+        let bodies = [
+            MocapBody::new("cf0".into(), [0.5, -1.25, 0.75], Some([0.0, 0.0, h, h]), true),
+            MocapBody::new("cf1".into(), [2.0, 0.0, 0.02], Some([0.1, -0.2, 0.3, 0.927]), true),
+            MocapBody::new("cf2".into(), [9.0, 9.0, 9.0], None, false),
+        ];
+        let packet = ViconPacket {
+            frame_number: 123_456,
+            objects: bodies.iter().map(ViconObject::from_body).collect(),
+        };
+        let bytes = encode_packet(&packet).unwrap();
+        assert_eq!(bytes.len(), 5 + 3 * 75);
+        let parsed = parse_packet(&bytes).unwrap();
+        assert_eq!(parsed, packet);
+        for (body, obj) in bodies.iter().zip(&parsed.objects) {
+            let back = obj.to_body();
+            assert_eq!(back.name, body.name);
+            assert_eq!(back.tracked, body.tracked);
+            if !body.tracked {
+                continue;
+            }
+            for (a, b) in back.position_m.iter().zip(&body.position_m) {
+                assert!((a - b).abs() < 1e-6, "{back:?} vs {body:?}");
+            }
+            let n = body
+                .quat_xyzw
+                .unwrap()
+                .iter()
+                .map(|v| v * v)
+                .sum::<f32>()
+                .sqrt();
+            let want = body.quat_xyzw.unwrap().map(|v| f64::from(v / n));
+            let got = back.quat_xyzw.unwrap().map(f64::from);
+            let d1: f64 = got.iter().zip(&want).map(|(x, y)| (x - y).abs()).sum();
+            let d2: f64 = got.iter().zip(&want).map(|(x, y)| (x + y).abs()).sum();
+            assert!(d1.min(d2) < 1e-5, "{got:?} vs {want:?}");
+        }
+        // What cannot be sent is refused, not truncated.
+        let long = ViconPacket {
+            frame_number: 0,
+            objects: vec![ViconObject::from_body(&bodies[0]); 256],
+        };
+        assert_eq!(
+            encode_packet(&long),
+            Err(ViconEncodeError::TooManyObjects(256))
+        );
+        let mut named = ViconObject::from_body(&bodies[0]);
+        named.name = "x".repeat(24);
+        let bad = ViconPacket {
+            frame_number: 0,
+            objects: vec![named],
+        };
+        assert!(matches!(
+            encode_packet(&bad),
+            Err(ViconEncodeError::BadName(_))
         ));
     }
 
