@@ -297,6 +297,7 @@ pub fn run(args: ServeArgs) -> Result<()> {
             web: web.clone(),
             allowed_origins,
         };
+        let real_drones = real_backend.as_ref().map(RealBackend::drone_count);
         let server = match (&args.replay, real_backend) {
             (Some(_), Some(_)) => bail!("--replay and real links cannot be combined"),
             (None, Some(backend)) => {
@@ -329,16 +330,23 @@ pub fn run(args: ServeArgs) -> Result<()> {
                 "swarmdeck: replaying {} ({:.1} s): play, pause and seek in the console or POST /api/v1/replay",
                 status.file, status.duration_s
             )?;
+        } else if let Some(n) = real_drones {
+            writeln!(
+                out,
+                "swarmdeck: {n} real {} over {}, mocap from {mocap}, real time",
+                if n == 1 { "drone" } else { "drones" },
+                links.join(", ")
+            )?;
         } else {
-        writeln!(
-            out,
-            "swarmdeck: {drones} simulated drones on the simulated radio, {}",
-            match pace {
-                Pace::Lockstep => "lock-stepped (POST /api/v1/sim/step)".to_owned(),
-                Pace::RealTime { scale: 1.0 } => "real time".to_owned(),
-                Pace::RealTime { scale } => format!("{scale}× real time"),
-            }
-        )?;
+            writeln!(
+                out,
+                "swarmdeck: {drones} simulated drones on the simulated radio, {}",
+                match pace {
+                    Pace::Lockstep => "lock-stepped (POST /api/v1/sim/step)".to_owned(),
+                    Pace::RealTime { scale: 1.0 } => "real time".to_owned(),
+                    Pace::RealTime { scale } => format!("{scale}× real time"),
+                }
+            )?;
         }
         match &web {
             Some(site) => writeln!(out, "swarmdeck: web console {}", site.describe())?,

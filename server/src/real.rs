@@ -80,6 +80,8 @@ struct Shared {
     /// The newest telemetry the drone's log client decoded.
     telemetry: HashMap<RadioAddress, Telemetry>,
     downlink: Vec<(RadioAddress, RawPacket)>,
+    /// When each drone's last downlink packet (anything, a null packet included) came [µs].
+    heard_us: HashMap<RadioAddress, u64>,
     latency: LatencyStats,
     errors: u64,
     last_error: Option<String>,
@@ -91,6 +93,11 @@ fn lock(m: &Mutex<Shared>) -> std::sync::MutexGuard<'_, Shared> {
 
 /// One link and the task that drives it.
 struct Worker {
+    /// The link acknowledges packets (a radio); without acks (UDP) the link counts as up while
+    /// the drone's packets keep coming (it answers every poll).
+    acked: bool,
+    /// When the link was opened [µs since the backend's start].
+    opened_us: u64,
     tx: mpsc::Sender<ToLink>,
     shared: Arc<Mutex<Shared>>,
     task: tokio::task::JoinHandle<()>,
@@ -176,6 +183,12 @@ async fn drive(
             came_back.push(d);
         }
         for (addr, packet) in came_back.drain(..) {
+            // A link to one drone (UDP) does not know its address: whatever comes is its.
+            let addr = match addresses.as_slice() {
+                [only] => *only,
+                _ => addr,
+            };
+            s.heard_us.insert(addr, done);
             if let Some(k) = addresses.iter().position(|&a| a == addr) {
                 clients[k].on_downlink(&packet, done);
                 if let Some(t) = clients[k].latest() {
@@ -329,6 +342,8 @@ impl RealBackend {
         }
         let mut workers = Vec::with_capacity(groups.len());
         for (_, addresses, uri) in groups {
+            let acked = !matches!(uri, LinkUri::Udp(_));
+            let opened_us = us_since(start, Instant::now());
             let link = AnyLink::open(&uri).await?;
             let mut scheduler = RadioScheduler::new(SchedulerConfig::default())
                 .map_err(|e| LinkError::InvalidSetting(e.to_string()))?;
@@ -340,7 +355,13 @@ impl RealBackend {
             let (tx, rx) = mpsc::channel(LINK_QUEUE);
             let shared = Arc::new(Mutex::new(Shared::default()));
             let task = tokio::spawn(drive(link, scheduler, rx, shared.clone(), start));
-            workers.push(Worker { tx, shared, task });
+            workers.push(Worker {
+                acked,
+                opened_us,
+                tx,
+                shared,
+                task,
+            });
         }
         let n = drones.len();
         let poses = Arc::new(Mutex::new(vec![None; n]));
@@ -471,18 +492,26 @@ impl RealBackend {
     /// What the server knows of drone `i` at flight time `t_s`.
     pub fn observe(&mut self, i: usize, t_s: f64) -> (Observed, DroneState) {
         let (w, address) = self.drones[i];
-        let (metrics, telemetry) = {
+        let (metrics, telemetry, heard_us) = {
             let s = lock(&self.workers[w].shared);
             (
                 s.metrics.get(&address).cloned().unwrap_or_default(),
                 s.telemetry.get(&address).cloned(),
+                s.heard_us.get(&address).copied(),
             )
         };
         let now_us = us_since(self.start, Instant::now());
-        let link_ok = metrics.unicast_sent == 0
-            || metrics
-                .last_ack_us
-                .is_some_and(|t| now_us.saturating_sub(t) <= self.link_timeout_us);
+        let worker = &self.workers[w];
+        let link_ok = if worker.acked {
+            metrics.unicast_sent == 0
+                || metrics
+                    .last_ack_us
+                    .is_some_and(|t| now_us.saturating_sub(t) <= self.link_timeout_us)
+        } else {
+            // No acks: the drone answers every poll, so silence means the link is gone (a
+            // drone that never answered is gone once the timeout has passed since opening).
+            now_us.saturating_sub(heard_us.unwrap_or(worker.opened_us)) <= self.link_timeout_us
+        };
         let pose = self
             .poses
             .lock()
