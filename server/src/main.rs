@@ -894,7 +894,13 @@ mod tests {
             &["sim", "--crtp-udp", "0"],
             &["sim", "--crtp-udp", "65536"],
             &["sim", "--crtp-udp", "19850", "--drones", "0"],
-            &["sim", "--crtp-udp", "19850", "--mocap-out", "natnet://127.0.0.1"],
+            &[
+                "sim",
+                "--crtp-udp",
+                "19850",
+                "--mocap-out",
+                "natnet://127.0.0.1",
+            ],
             &["sim", "--crtp-udp", "19850", "--drones", "101"],
         ] {
             assert_eq!(parse(bad).unwrap_err().exit_code(), 2, "{bad:?}");

@@ -23,7 +23,9 @@ use swarmdeck_protocol::RawPacket;
 use swarmdeck_protocol::console::{ApiError, DroneState, ErrorCode, FlightStatus};
 use tokio::sync::mpsc;
 
-use crate::crazyflie::{LogClient, ReportedFlightState, TELEMETRY_VARIABLES, Telemetry};
+use crate::crazyflie::{
+    LogClient, LogClientError, LogClientState, ReportedFlightState, TELEMETRY_VARIABLES, Telemetry,
+};
 use crate::link::{AnyLink, Delivery, Link, LinkError, LinkUri, RadioAddress};
 use crate::mocap::MocapHandle;
 use crate::radio_scheduler::{DroneMetrics, MocapPose, RadioScheduler, SchedulerConfig, Target};
@@ -31,6 +33,10 @@ use crate::swarm::{Action, Observed};
 
 /// Period of the drones' log blocks [ms].
 const TELEMETRY_PERIOD_MS: u16 = 100;
+
+/// Telemetry whose newest log data is older than this is not used [µs] (a drone out of reach,
+/// or its log client setting its blocks up again): 10 log periods.
+const TELEMETRY_STALE_US: u64 = 10 * TELEMETRY_PERIOD_MS as u64 * 1000;
 
 /// Latency samples kept for the percentiles.
 const LATENCY_WINDOW: usize = 4096;
@@ -77,8 +83,9 @@ enum ToLink {
 #[derive(Debug, Default)]
 struct Shared {
     metrics: HashMap<RadioAddress, DroneMetrics>,
-    /// The newest telemetry the drone's log client decoded.
-    telemetry: HashMap<RadioAddress, Telemetry>,
+    /// The newest telemetry the drone's log client decoded, and when its newest log data
+    /// arrived [µs].
+    telemetry: HashMap<RadioAddress, (Telemetry, u64)>,
     downlink: Vec<(RadioAddress, RawPacket)>,
     /// When each drone's last downlink packet (anything, a null packet included) came [µs].
     heard_us: HashMap<RadioAddress, u64>,
@@ -127,10 +134,19 @@ async fn drive(
         .iter()
         .map(|_| LogClient::new(TELEMETRY_VARIABLES, TELEMETRY_PERIOD_MS))
         .collect();
+    let mut data_packets = vec![0u64; addresses.len()];
     let mut came_back = Vec::new();
     loop {
         let now = us_since(start, Instant::now());
         for (k, c) in clients.iter_mut().enumerate() {
+            // A drone out of reach long enough makes its client give up: start again, so
+            // that its telemetry comes back with the link (the TOC stays cached).
+            if matches!(
+                c.state(),
+                LogClientState::Failed(LogClientError::NoReply { .. })
+            ) {
+                c.restart();
+            }
             if let Some(p) = c.poll_uplink(now) {
                 let _ = scheduler.queue_command(addresses[k], p);
             }
@@ -191,8 +207,12 @@ async fn drive(
             s.heard_us.insert(addr, done);
             if let Some(k) = addresses.iter().position(|&a| a == addr) {
                 clients[k].on_downlink(&packet, done);
-                if let Some(t) = clients[k].latest() {
-                    s.telemetry.insert(addr, *t);
+                let n = clients[k].stats().data_packets;
+                if n != data_packets[k]
+                    && let Some(t) = clients[k].latest()
+                {
+                    data_packets[k] = n;
+                    s.telemetry.insert(addr, (*t, done));
                 }
             }
             s.downlink.push((addr, packet));
@@ -496,11 +516,16 @@ impl RealBackend {
             let s = lock(&self.workers[w].shared);
             (
                 s.metrics.get(&address).cloned().unwrap_or_default(),
-                s.telemetry.get(&address).cloned(),
+                s.telemetry.get(&address).copied(),
                 s.heard_us.get(&address).copied(),
             )
         };
         let now_us = us_since(self.start, Instant::now());
+        // Old telemetry is no telemetry: a flight state from before a link loss is not the
+        // drone's state now.
+        let telemetry = telemetry
+            .filter(|&(_, at)| now_us.saturating_sub(at) <= TELEMETRY_STALE_US)
+            .map(|(t, _)| t);
         let worker = &self.workers[w];
         let link_ok = if worker.acked {
             metrics.unicast_sent == 0

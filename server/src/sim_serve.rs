@@ -36,8 +36,8 @@
 //! the world up to the wall time since the start. A lag over [`MAX_LAG_S`] (the process was
 //! stopped, the machine overloaded) is dropped instead of being caught up, and counted.
 
-use std::future::Future;
 use std::collections::BTreeMap;
+use std::future::Future;
 use std::net::{IpAddr, Ipv4Addr, SocketAddr};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -554,7 +554,10 @@ mod tests {
         assert!(seen.iter().all(|&n| n > 150), "{seen:?}");
         let _ = stop_tx.send(());
         let stats = run.await.unwrap();
-        assert!(stats.mocap_packets >= 200 && stats.mocap_send_failed == 0, "{stats:?}");
+        assert!(
+            stats.mocap_packets >= 200 && stats.mocap_send_failed == 0,
+            "{stats:?}"
+        );
     }
 
     #[test]

@@ -483,7 +483,11 @@ fn an_external_mocap_stream_has_the_mocap_latency_and_jitter_but_no_pose_radio()
         assert!(pair[1].1 >= pair[0].1, "frames overtook: {pair:?}");
     }
     for &(sampled, arrived, frame) in &got {
-        assert_eq!(u64::from(frame) * 4, sampled, "frame number of step {sampled}");
+        assert_eq!(
+            u64::from(frame) * 4,
+            sampled,
+            "frame number of step {sampled}"
+        );
         // Popped after the step that ends at `arrived`: latency 4 steps + U(0, 4).
         let d = arrived - sampled;
         assert!((4..=9).contains(&d), "delay {d} steps");

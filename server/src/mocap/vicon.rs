@@ -119,7 +119,9 @@ impl ViconObject {
                 rotation_xyz_rad: [0.0; 3],
             };
         }
-        let q = body.quat_xyzw.map_or([0.0, 0.0, 0.0, 1.0], |q| q.map(f64::from));
+        let q = body
+            .quat_xyzw
+            .map_or([0.0, 0.0, 0.0, 1.0], |q| q.map(f64::from));
         Self {
             name: body.name.clone(),
             translation_mm: body.position_m.map(|m| f64::from(m) * 1000.0),
@@ -353,8 +355,18 @@ mod tests {
     fn encoded_packets_parse_back_to_the_same_bodies() {
         let h = std::f32::consts::FRAC_1_SQRT_2;
         let bodies = [
-            MocapBody::new("cf0".into(), [0.5, -1.25, 0.75], Some([0.0, 0.0, h, h]), true),
-            MocapBody::new("cf1".into(), [2.0, 0.0, 0.02], Some([0.1, -0.2, 0.3, 0.927]), true),
+            MocapBody::new(
+                "cf0".into(),
+                [0.5, -1.25, 0.75],
+                Some([0.0, 0.0, h, h]),
+                true,
+            ),
+            MocapBody::new(
+                "cf1".into(),
+                [2.0, 0.0, 0.02],
+                Some([0.1, -0.2, 0.3, 0.927]),
+                true,
+            ),
             MocapBody::new("cf2".into(), [9.0, 9.0, 9.0], None, false),
         ];
         let packet = ViconPacket {
