@@ -329,6 +329,15 @@ pub struct DroneState {
     /// Index of the waypoint being flown to, in a mission.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub waypoint_index: Option<u32>,
+    /// The drone's firmware reports no force estimate (stock Crazyflie firmware: its log has
+    /// no `swarmdeck.*` variables): `force_n` is zero and means nothing, and there are no
+    /// collision events.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub no_force_estimate: bool,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 /// Telemetry of the whole swarm at one instant.

@@ -9,7 +9,10 @@
 //! - What the server knows of a drone comes from the mocap (position, heading, seen or not),
 //!   the radio (link quality, acknowledgements) and the drone's log blocks, read by one
 //!   [`LogClient`] per drone (flight state, velocity, attitude, setpoint, force estimate,
-//!   thrust, battery voltage and current; what a drone's TOC lacks stays 0). Until its log
+//!   thrust, battery voltage and current; what a drone's TOC lacks stays 0). A drone whose TOC
+//!   lacks the `swarmdeck.*` variables runs stock firmware ([`LogProfile::Stock`]): its flight
+//!   state comes from `supervisor.info` and the commands, and it reports `no_force_estimate`.
+//!   Until its log
 //!   client streams, the flight state is inferred from the commands sent and the mocap
 //!   (take-off done at the commanded height, landed when resting on the floor).
 //! - Latency: for every pose broadcast, the time from the mocap frame's arrival at the server
@@ -24,7 +27,8 @@ use swarmdeck_protocol::console::{ApiError, DroneState, ErrorCode, FlightStatus}
 use tokio::sync::mpsc;
 
 use crate::crazyflie::{
-    LogClient, LogClientError, LogClientState, ReportedFlightState, TELEMETRY_VARIABLES, Telemetry,
+    LogClient, LogClientError, LogClientState, LogProfile, ReportedFlightState,
+    TELEMETRY_VARIABLES, Telemetry, stock_flight_status,
 };
 use crate::link::{AnyLink, Delivery, Link, LinkError, LinkUri, RadioAddress};
 use crate::mocap::MocapHandle;
@@ -87,6 +91,8 @@ struct Shared {
     /// arrived [µs].
     telemetry: HashMap<RadioAddress, (Telemetry, u64)>,
     downlink: Vec<(RadioAddress, RawPacket)>,
+    /// What each drone's log offers, once its TOC is known.
+    profile: HashMap<RadioAddress, LogProfile>,
     /// When each drone's last downlink packet (anything, a null packet included) came [µs].
     heard_us: HashMap<RadioAddress, u64>,
     latency: LatencyStats,
@@ -207,6 +213,9 @@ async fn drive(
             s.heard_us.insert(addr, done);
             if let Some(k) = addresses.iter().position(|&a| a == addr) {
                 clients[k].on_downlink(&packet, done);
+                if let Some(toc) = clients[k].toc() {
+                    s.profile.insert(addr, LogProfile::of_toc(toc));
+                }
                 let n = clients[k].stats().data_packets;
                 if n != data_packets[k]
                     && let Some(t) = clients[k].latest()
@@ -512,12 +521,13 @@ impl RealBackend {
     /// What the server knows of drone `i` at flight time `t_s`.
     pub fn observe(&mut self, i: usize, t_s: f64) -> (Observed, DroneState) {
         let (w, address) = self.drones[i];
-        let (metrics, telemetry, heard_us) = {
+        let (metrics, telemetry, heard_us, profile) = {
             let s = lock(&self.workers[w].shared);
             (
                 s.metrics.get(&address).cloned().unwrap_or_default(),
                 s.telemetry.get(&address).copied(),
                 s.heard_us.get(&address).copied(),
+                s.profile.get(&address).copied(),
             )
         };
         let now_us = us_since(self.start, Instant::now());
@@ -556,10 +566,12 @@ impl RealBackend {
             }
             _ => {}
         }
-        // The drone's own state when its log client streams; else what the server inferred.
+        // The drone's own state when its log client streams (this firmware's flight state, or
+        // the stock supervisor's bits with the server's inference); else what it inferred.
         let t = telemetry.unwrap_or_default();
-        let status = match t.flight_state {
-            Some(ReportedFlightState::Known(s)) => crate::runtime::flight_status(s),
+        let status = match (t.flight_state, t.supervisor_info) {
+            (Some(ReportedFlightState::Known(s)), _) => crate::runtime::flight_status(s),
+            (_, Some(bits)) => stock_flight_status(bits, inf.status),
             _ => inf.status,
         };
         let half = yaw * 0.5;
@@ -583,6 +595,7 @@ impl RealBackend {
             current_a: t.current_a.unwrap_or_default(),
             link_quality_pct: metrics.link_quality_pct.map(|q| q as f32),
             mocap_ok,
+            no_force_estimate: profile == Some(LogProfile::Stock),
             ..DroneState::default()
         };
         let observed = Observed {

@@ -607,6 +607,7 @@ impl Cell {
             link_quality_pct: metrics.link_quality_pct.map(|q| q as f32),
             mocap_ok,
             waypoint_index: None,
+            no_force_estimate: false,
         };
         (observed, drone)
     }

@@ -91,6 +91,7 @@ pub fn frame(n: usize, seq: u64, t_s: f64) -> TelemetryFrame {
                 link_quality_pct: Some(98.0),
                 mocap_ok: true,
                 waypoint_index: None,
+                no_force_estimate: false,
             }
         })
         .collect();

@@ -35,5 +35,8 @@ mod tests;
 pub use client::{
     FloatFetch, LogClient, LogClientConfig, LogClientError, LogClientState, LogClientStats,
 };
-pub use telemetry::{ReportedFlightState, TELEMETRY_VARIABLES, Telemetry};
+pub use telemetry::{
+    LogProfile, ReportedFlightState, SWARMDECK_VARIABLES, TELEMETRY_VARIABLES, Telemetry,
+    stock_flight_status, supervisor_bits,
+};
 pub use toc::{LogToc, TocCache, TocVariable};

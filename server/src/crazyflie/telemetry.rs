@@ -7,7 +7,11 @@ use swarmdeck_protocol::LogValue;
 /// The log variables the server asks for by default. `a|b` means "`a`, or `b` where the TOC
 /// lacks `a`" (`swarmdeck.spx` is this firmware's setpoint, `ctrltarget.x` the stock one).
 /// `swarmdeck.*` variables are this firmware's own: stock Crazyflies lack them and the
-/// matching [`Telemetry`] fields stay `None`.
+/// matching [`Telemetry`] fields stay `None`; what stock firmware offers instead
+/// (`docs/mocap-stream.md`, "Telemetry from stock firmware"): the state estimate, the
+/// attitude as angles (`stabilizer.*` where `stateEstimate.roll` is missing), the controller
+/// target, the battery, and the supervisor's bitfield for the flight state
+/// ([`stock_flight_status`]). Stock firmware has no force estimate ([`LogProfile::Stock`]).
 pub const TELEMETRY_VARIABLES: &[&str] = &[
     "stateEstimate.x",
     "stateEstimate.y",
@@ -30,7 +34,87 @@ pub const TELEMETRY_VARIABLES: &[&str] = &[
     "pm.current",
     "swarmdeck.state",
     "swarmdeck.poseAge",
+    "stateEstimate.roll|stabilizer.roll",
+    "stateEstimate.pitch|stabilizer.pitch",
+    "stateEstimate.yaw|stabilizer.yaw",
+    "supervisor.info",
 ];
+
+/// The `swarmdeck.*` variables whose presence makes a drone one of ours: the force estimate
+/// and the flight state.
+pub const SWARMDECK_VARIABLES: &[&str] = &[
+    "swarmdeck.fex",
+    "swarmdeck.fey",
+    "swarmdeck.fez",
+    "swarmdeck.state",
+];
+
+/// What a drone's log offers, from its TOC.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LogProfile {
+    /// This firmware (the simulator's drones, our app on a Crazyflie): force estimate, flight
+    /// state and detection events (collision reaction and landing as flight states).
+    Swarmdeck,
+    /// Stock Crazyflie firmware: no force estimate, the flight state only as the supervisor's
+    /// bitfield, no collision detection.
+    Stock,
+}
+
+impl LogProfile {
+    /// The profile of a TOC: [`Self::Swarmdeck`] when it has every [`SWARMDECK_VARIABLES`].
+    pub fn of_toc(toc: &super::LogToc) -> Self {
+        if SWARMDECK_VARIABLES.iter().all(|v| toc.find(v).is_some()) {
+            Self::Swarmdeck
+        } else {
+            Self::Stock
+        }
+    }
+}
+
+/// Bits of the stock supervisor's `supervisor.info` (bit `n − 1` answers supervisor query
+/// `n`; `docs/mocap-stream.md`).
+pub mod supervisor_bits {
+    /// The drone may be armed.
+    pub const CAN_BE_ARMED: u16 = 1 << 0;
+    /// Armed.
+    pub const IS_ARMED: u16 = 1 << 1;
+    /// Ready to fly (armed, sensors and position fine).
+    pub const CAN_FLY: u16 = 1 << 3;
+    /// The motors are running: flying.
+    pub const IS_FLYING: u16 = 1 << 4;
+    /// Upside down or tilted far.
+    pub const IS_TUMBLED: u16 = 1 << 5;
+    /// Locked (emergency stop, or tumbled for long): needs a reboot or a crash recovery.
+    pub const IS_LOCKED: u16 = 1 << 6;
+    /// Crashed.
+    pub const IS_CRASHED: u16 = 1 << 7;
+}
+
+/// A stock drone's flight status from its supervisor bits and what the server infers from its
+/// own commands and the mocap (`inferred`): the bits say whether it flies or is locked, the
+/// commands say whether it is taking off or landing.
+pub fn stock_flight_status(
+    bits: u16,
+    inferred: swarmdeck_protocol::console::FlightStatus,
+) -> swarmdeck_protocol::console::FlightStatus {
+    use supervisor_bits::*;
+    use swarmdeck_protocol::console::FlightStatus as S;
+    if bits & (IS_LOCKED | IS_CRASHED) != 0 {
+        return S::EmergencyStop;
+    }
+    if bits & IS_FLYING != 0 {
+        match inferred {
+            S::TakingOff | S::Landing | S::CollisionReaction | S::FailsafeDescent => inferred,
+            _ => S::Flying,
+        }
+    } else {
+        match inferred {
+            // Before the motors spin up, and after an emergency stop, the commands know better.
+            S::Idle | S::TakingOff | S::EmergencyStop => inferred,
+            _ => S::Landed,
+        }
+    }
+}
 
 /// Which [`Telemetry`] field a log variable fills (vector components by index).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -84,6 +168,10 @@ pub(crate) fn field_of(name: &str) -> Option<Field> {
         "stateEstimate.roll" => RpyDeg(0),
         "stateEstimate.pitch" => RpyDeg(1),
         "stateEstimate.yaw" => RpyDeg(2),
+        // Stock: the same state, logged by the stabilizer (degrees, legacy pitch sign).
+        "stabilizer.roll" => RpyDeg(0),
+        "stabilizer.pitch" => RpyDeg(1),
+        "stabilizer.yaw" => RpyDeg(2),
         "swarmdeck.spx" | "ctrltarget.x" => Setpoint(0),
         "swarmdeck.spy" | "ctrltarget.y" => Setpoint(1),
         "swarmdeck.spz" | "ctrltarget.z" => Setpoint(2),

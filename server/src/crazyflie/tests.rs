@@ -6,7 +6,7 @@ use swarmdeck_firmware::crtp::{CrtpDrone, LOG_TOC};
 use swarmdeck_firmware::{
     Command, FlightState, ImuSample, MocapPose, Params, PowerSample, Quat, Telemetry as FwTel, Vec3,
 };
-use swarmdeck_protocol::{LogValue, RawPacket, f16_bits_to_f32, f32_to_f16_bits};
+use swarmdeck_protocol::{LogType, LogValue, RawPacket, f16_bits_to_f32, f32_to_f16_bits};
 use swarmdeck_sim::{DroneSpawn, World, WorldConfig};
 
 use super::*;
@@ -529,4 +529,158 @@ fn an_append_done_twice_is_detected_by_its_data_and_the_block_rebuilt() {
         rig.client.value("pm.vbatMV").map(|v| v.to_f64() as u16),
         Some((rig.drone.firmware().telemetry().battery_v * 1000.0) as u16)
     );
+}
+
+/// The log variables of stock Crazyflie firmware that the server can use (names as in the
+/// firmware's public log documentation), and a few it does not ask for.
+const STOCK_TOC: &[(&str, LogType)] = &[
+    ("stateEstimate.x", LogType::F32),
+    ("stateEstimate.y", LogType::F32),
+    ("stateEstimate.z", LogType::F32),
+    ("stateEstimate.vx", LogType::F32),
+    ("stateEstimate.vy", LogType::F32),
+    ("stateEstimate.vz", LogType::F32),
+    ("stateEstimate.qx", LogType::F32),
+    ("stateEstimate.qy", LogType::F32),
+    ("stateEstimate.qz", LogType::F32),
+    ("stateEstimate.qw", LogType::F32),
+    ("stabilizer.roll", LogType::F32),
+    ("stabilizer.pitch", LogType::F32),
+    ("stabilizer.yaw", LogType::F32),
+    ("stabilizer.thrust", LogType::F32),
+    ("ctrltarget.x", LogType::F32),
+    ("ctrltarget.y", LogType::F32),
+    ("ctrltarget.z", LogType::F32),
+    ("pm.vbat", LogType::F32),
+    ("pm.state", LogType::I8),
+    ("supervisor.info", LogType::U16),
+    ("kalman.varPX", LogType::F32),
+];
+
+/// A client that knows `toc` from its cache, told the drone's TOC info: the TOC is known.
+fn client_for_toc(toc: LogToc) -> LogClient {
+    let (crc, count) = (toc.crc(), toc.len() as u16);
+    let mut cache = TocCache::new();
+    cache.insert(std::sync::Arc::new(toc));
+    let mut client = LogClient::new(TELEMETRY_VARIABLES, 100).with_toc_cache(&cache);
+    let ask = client.poll_uplink(0).expect("asks for the TOC info");
+    assert!(matches!(
+        swarmdeck_protocol::Uplink::decode(&ask),
+        Ok(swarmdeck_protocol::Uplink::LogToc(
+            swarmdeck_protocol::log::TocRequest::GetInfo
+        ))
+    ));
+    let info = swarmdeck_protocol::Downlink::LogToc(swarmdeck_protocol::log::LogTocReply::Info {
+        count,
+        crc,
+        max_blocks: 16,
+        max_ops: 128,
+    })
+    .encode();
+    client.on_downlink(&info, 1_000);
+    assert!(
+        matches!(client.state(), LogClientState::Creating { .. }),
+        "{:?}",
+        client.state()
+    );
+    client
+}
+
+#[test]
+fn a_stock_toc_gets_the_stock_fallbacks_and_no_force_estimate() {
+    let vars = STOCK_TOC
+        .iter()
+        .enumerate()
+        .map(|(id, (name, log_type))| TocVariable {
+            id: id as u16,
+            name: (*name).to_owned(),
+            log_type: *log_type,
+        })
+        .collect();
+    let toc = LogToc::new(0x5EED_0001, vars);
+    assert_eq!(LogProfile::of_toc(&toc), LogProfile::Stock);
+    let client = client_for_toc(toc);
+    let missing = client.missing();
+    for v in SWARMDECK_VARIABLES {
+        assert!(
+            missing.iter().any(|m| m == v),
+            "{v} not missing: {missing:?}"
+        );
+    }
+    // The stock alternatives were chosen where `a|b` offered them; nothing stock is missing.
+    for m in missing {
+        assert!(m.starts_with("swarmdeck.") || m == "pm.current", "{m}");
+    }
+    assert!(
+        !missing
+            .iter()
+            .any(|m| m.contains("stabilizer") || m.contains("ctrltarget"))
+    );
+    assert!(client.block_count() >= 1);
+}
+
+#[test]
+fn our_firmware_is_recognised_and_reports_state_and_supervisor_bits() {
+    let mut rig = Rig::new(LogClient::new(TELEMETRY_VARIABLES, 10));
+    rig.run_until_streaming(2_000);
+    let toc = rig.client.toc().expect("TOC known").clone();
+    assert_eq!(LogProfile::of_toc(&toc), LogProfile::Swarmdeck);
+    assert!(
+        rig.client.missing().is_empty(),
+        "{:?}",
+        rig.client.missing()
+    );
+    for _ in 0..100 {
+        rig.tick();
+    }
+    let t = rig.client.latest().expect("telemetry");
+    assert!(t.force_estimate_n.is_some());
+    assert_eq!(
+        t.flight_state,
+        Some(ReportedFlightState::Known(FlightState::Idle))
+    );
+    // Auto-armed and able to be armed, not flying.
+    let bits = t.supervisor_info.expect("supervisor.info");
+    assert!(bits & supervisor_bits::CAN_BE_ARMED != 0 && bits & supervisor_bits::IS_FLYING == 0);
+}
+
+#[test]
+fn stabilizer_angles_fill_the_logged_attitude_like_the_state_estimate() {
+    for (k, name) in ["stabilizer.roll", "stabilizer.pitch", "stabilizer.yaw"]
+        .iter()
+        .enumerate()
+    {
+        assert_eq!(
+            telemetry::field_of(name),
+            telemetry::field_of(&name.replace("stabilizer", "stateEstimate"))
+        );
+        assert!(telemetry::field_of(name).is_some(), "{k}");
+    }
+}
+
+#[test]
+fn stock_supervisor_bits_and_commands_give_the_flight_status() {
+    use supervisor_bits::*;
+    use swarmdeck_protocol::console::FlightStatus as S;
+    let flying = IS_ARMED | CAN_FLY | IS_FLYING;
+    let resting = IS_ARMED | CAN_FLY | CAN_BE_ARMED;
+    let cases = [
+        (flying, S::TakingOff, S::TakingOff),
+        (flying, S::Flying, S::Flying),
+        (flying, S::Idle, S::Flying),
+        (flying, S::Landing, S::Landing),
+        (resting, S::Landing, S::Landed),
+        (resting, S::Flying, S::Landed),
+        (resting, S::Idle, S::Idle),
+        (resting, S::TakingOff, S::TakingOff),
+        (IS_LOCKED, S::Flying, S::EmergencyStop),
+        (flying | IS_CRASHED, S::Flying, S::EmergencyStop),
+    ];
+    for (bits, inferred, want) in cases {
+        assert_eq!(
+            stock_flight_status(bits, inferred),
+            want,
+            "bits {bits:#06x}, inferred {inferred:?}"
+        );
+    }
 }

@@ -42,6 +42,7 @@ fn drone(id: u32, t_s: f64) -> DroneState {
         link_quality_pct: if id == 0 { None } else { Some(98.5) },
         mocap_ok: true,
         waypoint_index: if id == 1 { Some(3) } else { None },
+        no_force_estimate: id == 2,
     }
 }
 
