@@ -280,6 +280,8 @@ struct App {
     last_panel_s: f64,
     last_plot_s: f64,
     roster_drawn: Vec<u32>,
+    /// The note on drones without a force estimate, as shown (`None`: hidden).
+    force_note_drawn: Option<String>,
     selection_drawn: Vec<u32>,
     message_until_s: f64,
     pad_seen: bool,
@@ -912,7 +914,8 @@ impl App {
                 self.lines
                     .segment(d.position_m, d.setpoint_m, [0.3, 1.0, 0.6, 0.6]);
             }
-            if self.show_forces {
+            // A drone without a force estimate (stock firmware) gets no arrow (see the note).
+            if self.show_forces && !d.no_force_estimate {
                 let f = d.force_n;
                 let colour = state::force_colour(math::length(f), FORCE_FULL_SCALE_N);
                 let vector_m = math::scale(f, FORCE_ARROW_M_PER_N);
@@ -1106,6 +1109,18 @@ impl App {
     }
 
     fn update_drone_table(&mut self, sel: &[u32]) {
+        let note = state::no_force_note(self.state.drones.values(), 4);
+        if note != self.force_note_drawn
+            && let Some(p) = el("force-note")
+        {
+            p.set_text_content(note.as_deref());
+            if note.is_some() {
+                let _ = p.remove_attribute("hidden");
+            } else {
+                let _ = p.set_attribute("hidden", "");
+            }
+            self.force_note_drawn = note;
+        }
         let Some(body) = el("drone-rows") else {
             return;
         };
@@ -1169,7 +1184,11 @@ impl App {
                     .map(|q| format!("{q:.0}"))
                     .unwrap_or_else(|| "–".to_owned()),
             );
-            set(5, &format!("{:.3}", math::length(d.force_n)));
+            if d.no_force_estimate {
+                set(5, "n/a");
+            } else {
+                set(5, &format!("{:.3}", math::length(d.force_n)));
+            }
             let _ = row.set_attribute("data-status", &status);
         }
         if sel != self.selection_drawn.as_slice() {
@@ -1719,6 +1738,7 @@ async fn run() -> Result<(), String> {
         last_panel_s: 0.0,
         last_plot_s: 0.0,
         roster_drawn: Vec::new(),
+        force_note_drawn: None,
         selection_drawn: Vec::new(),
         message_until_s: 0.0,
         pad_seen: false,

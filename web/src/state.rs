@@ -398,6 +398,37 @@ impl Backoff {
     }
 }
 
+/// The drone panel's note on drones without a force estimate (stock Crazyflie firmware: no
+/// `swarmdeck.*` log variables), or `None` when every drone has one. At most `max_names` names,
+/// then a count.
+pub fn no_force_note<'a>(
+    drones: impl IntoIterator<Item = &'a DroneState>,
+    max_names: usize,
+) -> Option<String> {
+    let names: Vec<&str> = drones
+        .into_iter()
+        .filter(|d| d.no_force_estimate)
+        .map(|d| d.name.as_str())
+        .collect();
+    if names.is_empty() {
+        return None;
+    }
+    let mut list = names
+        .iter()
+        .take(max_names)
+        .copied()
+        .collect::<Vec<_>>()
+        .join(", ");
+    if names.len() > max_names {
+        list.push_str(&format!(" and {} more", names.len() - max_names));
+    }
+    let verb = if names.len() == 1 { "runs" } else { "run" };
+    Some(format!(
+        "No force estimate: {list} {verb} stock Crazyflie firmware (no swarmdeck.* log \
+         variables), so there is no force arrow and no collision detection."
+    ))
+}
+
 /// The colour of a force of `magnitude_n` [N] on a green → yellow → red scale, full red at
 /// `full_scale_n`; RGBA in 0..1.
 pub fn force_colour(magnitude_n: f32, full_scale_n: f32) -> [f32; 4] {
@@ -573,6 +604,21 @@ mod tests {
         assert_eq!(plot_range([]), None);
         let (lo, hi) = plot_range([1.0, f32::NAN, 1.0]).expect("values");
         assert!(lo < 1.0 && hi > 1.0);
+    }
+
+    #[test]
+    fn the_note_names_the_drones_without_a_force_estimate() {
+        let mut a = drone(1, 0.0);
+        let mut b = drone(2, 0.0);
+        assert_eq!(no_force_note([&a, &b], 3), None);
+        b.no_force_estimate = true;
+        let one = no_force_note([&a, &b], 3).expect("a note");
+        assert!(one.starts_with("No force estimate: cf2 runs stock"), "{one}");
+        a.no_force_estimate = true;
+        let both = no_force_note([&a, &b], 3).expect("a note");
+        assert!(both.contains("cf1, cf2 run stock"), "{both}");
+        let cut = no_force_note([&a, &b], 1).expect("a note");
+        assert!(cut.contains("cf1 and 1 more run"), "{cut}");
     }
 
     #[test]
