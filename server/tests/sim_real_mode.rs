@@ -304,6 +304,7 @@ async fn the_server_in_real_mode_flies_simulated_crazyflies_over_udp_with_their_
         assert!(h[2] < 0.05, "drone {i} starts on the floor: {h:?}");
     }
 
+    let started = Instant::now();
     // Take-off: the drone's own high-level commander, the height from its mocap.
     api.command(json!({"type": "takeoff", "height_m": 0.6}))
         .await;
@@ -389,6 +390,15 @@ async fn the_server_in_real_mode_flies_simulated_crazyflies_over_udp_with_their_
     assert!(
         trace.iter().any(|&(t, z)| t > detect_s + 0.2 && z > 0.4),
         "drone {CUT} came down at once: {trace:?}"
+    );
+
+    let down = api.drones().await;
+    eprintln!(
+        "link cut: lost after {detect_s:.2} s; drone {CUT} on the floor at {:?} after {:.1} s; \
+         flight took {:.1} s so far",
+        pos(&down[CUT]),
+        trace.last().map_or(0.0, |t| t.0),
+        started.elapsed().as_secs_f64()
     );
 
     // The link back: reported, and the drone tells its own state again (landed).
