@@ -37,21 +37,35 @@ fn replay_file() -> std::path::PathBuf {
     path
 }
 
-async fn packets(sock: &UdpSocket, for_s: f64) -> Vec<Uplink> {
+/// A stand-in drone: answers every datagram with a null packet (as the simulator and a real
+/// drone's acks do: over UDP, a drone that never answers is out of reach) and hands the packets
+/// it got to the test.
+fn stand_in(sock: UdpSocket) -> tokio::sync::mpsc::UnboundedReceiver<Uplink> {
+    let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
+    tokio::spawn(async move {
+        let mut buf = [0u8; 64];
+        while let Ok((n, from)) = sock.recv_from(&mut buf).await {
+            let _ = sock.send_to(&[0xFF], from).await;
+            if let Ok(raw) = RawPacket::from_bytes(&buf[..n])
+                && let Ok(p) = Uplink::decode(&raw)
+                && tx.send(p).is_err()
+            {
+                return;
+            }
+        }
+    });
+    rx
+}
+
+/// The packets a stand-in drone gets in the next `for_s` seconds (older ones dropped).
+async fn packets(rx: &mut tokio::sync::mpsc::UnboundedReceiver<Uplink>, for_s: f64) -> Vec<Uplink> {
+    while rx.try_recv().is_ok() {}
     let mut out = Vec::new();
     let end = Instant::now() + Duration::from_secs_f64(for_s);
-    let mut buf = [0u8; 64];
-    while let Ok(Ok((n, _))) = tokio::time::timeout(
-        end.saturating_duration_since(Instant::now()),
-        sock.recv_from(&mut buf),
-    )
-    .await
+    while let Ok(Some(p)) =
+        tokio::time::timeout(end.saturating_duration_since(Instant::now()), rx.recv()).await
     {
-        if let Ok(raw) = RawPacket::from_bytes(&buf[..n])
-            && let Ok(p) = Uplink::decode(&raw)
-        {
-            out.push(p);
-        }
+        out.push(p);
     }
     out
 }
@@ -69,6 +83,8 @@ async fn real_links_carry_mocap_poses_and_commands() {
             format!("udp://{a}").parse().expect("uri")
         })
         .collect();
+    let [d0, d1] = drones;
+    let mut drones = [stand_in(d0), stand_in(d1)];
     let mocap_uri: MocapUri = format!("replay:{}", replay_file().display())
         .parse()
         .expect("mocap uri");
@@ -82,7 +98,7 @@ async fn real_links_carry_mocap_poses_and_commands() {
         .expect("server");
 
     // Poses: each drone gets packed positions with its id and its mocap position.
-    let got = packets(&drones[1], 1.0).await;
+    let got = packets(&mut drones[1], 1.0).await;
     let positions: Vec<[i16; 3]> = got
         .iter()
         .filter_map(|p| match p {
@@ -102,7 +118,7 @@ async fn real_links_carry_mocap_poses_and_commands() {
         "{positions:?}"
     );
 
-    // Its log client asks for the log TOC (the stand-in drone never answers, so it retries).
+    // Its log client asks for the log TOC (the stand-in answers only null packets: it retries).
     assert!(
         got.iter().any(|p| matches!(p, Uplink::LogToc(_))),
         "no log TOC request: {got:?}"
@@ -125,7 +141,7 @@ async fn real_links_carry_mocap_poses_and_commands() {
         )
         .await
         .expect("takeoff");
-    let got = packets(&drones[0], 0.5).await;
+    let got = packets(&mut drones[0], 0.5).await;
     let arm = got
         .iter()
         .position(|p| matches!(p, Uplink::Supervisor(SupervisorCommand::Arm(true))));

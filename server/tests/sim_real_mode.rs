@@ -62,7 +62,7 @@ fn spawn(name: &str, args: &[String], ready_prefix: &str) -> Result<(Proc, Strin
         .map_err(|e| format!("start {name}: {e}"))?;
     let stdout = child.stdout.take().expect("piped");
     let proc = Proc { child, stderr };
-    let (tx, rx) = std::sync::mpsc::channel();
+    let (tx, rx) = std::sync::mpsc::sync_channel(1);
     let prefix = ready_prefix.to_owned();
     std::thread::spawn(move || {
         let mut sent = false;

@@ -613,7 +613,10 @@ mod tests {
         assert_eq!(no_force_note([&a, &b], 3), None);
         b.no_force_estimate = true;
         let one = no_force_note([&a, &b], 3).expect("a note");
-        assert!(one.starts_with("No force estimate: cf2 runs stock"), "{one}");
+        assert!(
+            one.starts_with("No force estimate: cf2 runs stock"),
+            "{one}"
+        );
         a.no_force_estimate = true;
         let both = no_force_note([&a, &b], 3).expect("a note");
         assert!(both.contains("cf1, cf2 run stock"), "{both}");

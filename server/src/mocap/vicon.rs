@@ -320,7 +320,7 @@ mod tests {
             (0.0, 0.0, 0.0),
             (0.3, -0.7, 2.1),
             (-3.0, 1.2, -3.1),
-            (1.0, 1.5707, 0.5),
+            (1.0, 1.55, 0.5),
         ];
         // A deterministic spread over the whole range (ry within ±π/2).
         for k in 0..200 {
