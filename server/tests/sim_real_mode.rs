@@ -428,6 +428,15 @@ async fn the_server_in_real_mode_flies_simulated_crazyflies_over_udp_with_their_
             Value::from(events.clone())
         );
     }
+    let (_, stats) = http(api.addr, "GET", "/stats", None).await;
+    eprintln!(
+        "mocap {} / mocap-to-link latency [ms] {}",
+        stats["mocap"], stats["mocap_to_radio_ms"]
+    );
+    assert!(
+        stats["mocap"]["rate_hz"].as_f64().unwrap_or(0.0) > 200.0,
+        "the 250 Hz stream: {stats}"
+    );
     drop(server);
     drop(sim);
 }
