@@ -40,15 +40,16 @@ fn replay_file() -> std::path::PathBuf {
 /// A stand-in drone: answers every datagram with a null packet (as the simulator and a real
 /// drone's acks do: over UDP, a drone that never answers is out of reach) and hands the packets
 /// it got to the test.
-fn stand_in(sock: UdpSocket) -> tokio::sync::mpsc::UnboundedReceiver<Uplink> {
-    let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
+fn stand_in(sock: UdpSocket) -> tokio::sync::mpsc::Receiver<Uplink> {
+    // Packets beyond the capacity while the test does not read are dropped (it drains first).
+    let (tx, rx) = tokio::sync::mpsc::channel(4096);
     tokio::spawn(async move {
         let mut buf = [0u8; 64];
         while let Ok((n, from)) = sock.recv_from(&mut buf).await {
             let _ = sock.send_to(&[0xFF], from).await;
             if let Ok(raw) = RawPacket::from_bytes(&buf[..n])
                 && let Ok(p) = Uplink::decode(&raw)
-                && tx.send(p).is_err()
+                && let Err(tokio::sync::mpsc::error::TrySendError::Closed(_)) = tx.try_send(p)
             {
                 return;
             }
@@ -58,7 +59,7 @@ fn stand_in(sock: UdpSocket) -> tokio::sync::mpsc::UnboundedReceiver<Uplink> {
 }
 
 /// The packets a stand-in drone gets in the next `for_s` seconds (older ones dropped).
-async fn packets(rx: &mut tokio::sync::mpsc::UnboundedReceiver<Uplink>, for_s: f64) -> Vec<Uplink> {
+async fn packets(rx: &mut tokio::sync::mpsc::Receiver<Uplink>, for_s: f64) -> Vec<Uplink> {
     while rx.try_recv().is_ok() {}
     let mut out = Vec::new();
     let end = Instant::now() + Duration::from_secs_f64(for_s);
