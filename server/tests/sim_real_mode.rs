@@ -308,6 +308,17 @@ async fn the_server_in_real_mode_flies_simulated_crazyflies_over_udp_with_their_
     // Take-off: the drone's own high-level commander, the height from its mocap.
     api.command(json!({"type": "takeoff", "height_m": 0.6}))
         .await;
+    // Our firmware's log: a force estimate (noisy, never exactly zero in flight), not the
+    // stock fallback.
+    api.wait("force estimates in flight", 5.0, |d| {
+        d.iter().all(|d| {
+            d.get("no_force_estimate").is_none()
+                && d["force_n"]
+                    .as_array()
+                    .is_some_and(|f| f.iter().any(|v| v.as_f64().unwrap_or(0.0) != 0.0))
+        })
+    })
+    .await;
     api.wait("take-off to 0.6 m", 15.0, |d| {
         d.iter()
             .all(|d| status(d) == "flying" && (pos(d)[2] - 0.6).abs() < 0.08)
