@@ -9,7 +9,10 @@
 //! - What the server knows of a drone comes from the mocap (position, heading, seen or not),
 //!   the radio (link quality, acknowledgements) and the drone's log blocks, read by one
 //!   [`LogClient`] per drone (flight state, velocity, attitude, setpoint, force estimate,
-//!   thrust, battery voltage and current; what a drone's TOC lacks stays 0). Until its log
+//!   thrust, battery voltage and current; what a drone's TOC lacks stays 0). A drone whose TOC
+//!   lacks the `swarmdeck.*` variables runs stock firmware ([`LogProfile::Stock`]): its flight
+//!   state comes from `supervisor.info` and the commands, and it reports `no_force_estimate`.
+//!   Until its log
 //!   client streams, the flight state is inferred from the commands sent and the mocap
 //!   (take-off done at the commanded height, landed when resting on the floor).
 //! - Latency: for every pose broadcast, the time from the mocap frame's arrival at the server
@@ -23,7 +26,10 @@ use swarmdeck_protocol::RawPacket;
 use swarmdeck_protocol::console::{ApiError, DroneState, ErrorCode, FlightStatus};
 use tokio::sync::mpsc;
 
-use crate::crazyflie::{LogClient, ReportedFlightState, TELEMETRY_VARIABLES, Telemetry};
+use crate::crazyflie::{
+    LogClient, LogClientError, LogClientState, LogProfile, ReportedFlightState,
+    TELEMETRY_VARIABLES, Telemetry, stock_flight_status,
+};
 use crate::link::{AnyLink, Delivery, Link, LinkError, LinkUri, RadioAddress};
 use crate::mocap::MocapHandle;
 use crate::radio_scheduler::{DroneMetrics, MocapPose, RadioScheduler, SchedulerConfig, Target};
@@ -31,6 +37,10 @@ use crate::swarm::{Action, Observed};
 
 /// Period of the drones' log blocks [ms].
 const TELEMETRY_PERIOD_MS: u16 = 100;
+
+/// Telemetry whose newest log data is older than this is not used [µs] (a drone out of reach,
+/// or its log client setting its blocks up again): 10 log periods.
+const TELEMETRY_STALE_US: u64 = 10 * TELEMETRY_PERIOD_MS as u64 * 1000;
 
 /// Latency samples kept for the percentiles.
 const LATENCY_WINDOW: usize = 4096;
@@ -77,9 +87,14 @@ enum ToLink {
 #[derive(Debug, Default)]
 struct Shared {
     metrics: HashMap<RadioAddress, DroneMetrics>,
-    /// The newest telemetry the drone's log client decoded.
-    telemetry: HashMap<RadioAddress, Telemetry>,
+    /// The newest telemetry the drone's log client decoded, and when its newest log data
+    /// arrived [µs].
+    telemetry: HashMap<RadioAddress, (Telemetry, u64)>,
     downlink: Vec<(RadioAddress, RawPacket)>,
+    /// What each drone's log offers, once its TOC is known.
+    profile: HashMap<RadioAddress, LogProfile>,
+    /// When each drone's last downlink packet (anything, a null packet included) came [µs].
+    heard_us: HashMap<RadioAddress, u64>,
     latency: LatencyStats,
     errors: u64,
     last_error: Option<String>,
@@ -91,6 +106,11 @@ fn lock(m: &Mutex<Shared>) -> std::sync::MutexGuard<'_, Shared> {
 
 /// One link and the task that drives it.
 struct Worker {
+    /// The link acknowledges packets (a radio); without acks (UDP) the link counts as up while
+    /// the drone's packets keep coming (it answers every poll).
+    acked: bool,
+    /// When the link was opened [µs since the backend's start].
+    opened_us: u64,
     tx: mpsc::Sender<ToLink>,
     shared: Arc<Mutex<Shared>>,
     task: tokio::task::JoinHandle<()>,
@@ -120,10 +140,19 @@ async fn drive(
         .iter()
         .map(|_| LogClient::new(TELEMETRY_VARIABLES, TELEMETRY_PERIOD_MS))
         .collect();
+    let mut data_packets = vec![0u64; addresses.len()];
     let mut came_back = Vec::new();
     loop {
         let now = us_since(start, Instant::now());
         for (k, c) in clients.iter_mut().enumerate() {
+            // A drone out of reach long enough makes its client give up: start again, so
+            // that its telemetry comes back with the link (the TOC stays cached).
+            if matches!(
+                c.state(),
+                LogClientState::Failed(LogClientError::NoReply { .. })
+            ) {
+                c.restart();
+            }
             if let Some(p) = c.poll_uplink(now) {
                 let _ = scheduler.queue_command(addresses[k], p);
             }
@@ -176,10 +205,23 @@ async fn drive(
             came_back.push(d);
         }
         for (addr, packet) in came_back.drain(..) {
+            // A link to one drone (UDP) does not know its address: whatever comes is its.
+            let addr = match addresses.as_slice() {
+                [only] => *only,
+                _ => addr,
+            };
+            s.heard_us.insert(addr, done);
             if let Some(k) = addresses.iter().position(|&a| a == addr) {
                 clients[k].on_downlink(&packet, done);
-                if let Some(t) = clients[k].latest() {
-                    s.telemetry.insert(addr, *t);
+                if let Some(toc) = clients[k].toc() {
+                    s.profile.insert(addr, LogProfile::of_toc(toc));
+                }
+                let n = clients[k].stats().data_packets;
+                if n != data_packets[k]
+                    && let Some(t) = clients[k].latest()
+                {
+                    data_packets[k] = n;
+                    s.telemetry.insert(addr, (*t, done));
                 }
             }
             s.downlink.push((addr, packet));
@@ -329,6 +371,8 @@ impl RealBackend {
         }
         let mut workers = Vec::with_capacity(groups.len());
         for (_, addresses, uri) in groups {
+            let acked = !matches!(uri, LinkUri::Udp(_));
+            let opened_us = us_since(start, Instant::now());
             let link = AnyLink::open(&uri).await?;
             let mut scheduler = RadioScheduler::new(SchedulerConfig::default())
                 .map_err(|e| LinkError::InvalidSetting(e.to_string()))?;
@@ -340,7 +384,13 @@ impl RealBackend {
             let (tx, rx) = mpsc::channel(LINK_QUEUE);
             let shared = Arc::new(Mutex::new(Shared::default()));
             let task = tokio::spawn(drive(link, scheduler, rx, shared.clone(), start));
-            workers.push(Worker { tx, shared, task });
+            workers.push(Worker {
+                acked,
+                opened_us,
+                tx,
+                shared,
+                task,
+            });
         }
         let n = drones.len();
         let poses = Arc::new(Mutex::new(vec![None; n]));
@@ -471,18 +521,32 @@ impl RealBackend {
     /// What the server knows of drone `i` at flight time `t_s`.
     pub fn observe(&mut self, i: usize, t_s: f64) -> (Observed, DroneState) {
         let (w, address) = self.drones[i];
-        let (metrics, telemetry) = {
+        let (metrics, telemetry, heard_us, profile) = {
             let s = lock(&self.workers[w].shared);
             (
                 s.metrics.get(&address).cloned().unwrap_or_default(),
-                s.telemetry.get(&address).cloned(),
+                s.telemetry.get(&address).copied(),
+                s.heard_us.get(&address).copied(),
+                s.profile.get(&address).copied(),
             )
         };
         let now_us = us_since(self.start, Instant::now());
-        let link_ok = metrics.unicast_sent == 0
-            || metrics
-                .last_ack_us
-                .is_some_and(|t| now_us.saturating_sub(t) <= self.link_timeout_us);
+        // Old telemetry is no telemetry: a flight state from before a link loss is not the
+        // drone's state now.
+        let telemetry = telemetry
+            .filter(|&(_, at)| now_us.saturating_sub(at) <= TELEMETRY_STALE_US)
+            .map(|(t, _)| t);
+        let worker = &self.workers[w];
+        let link_ok = if worker.acked {
+            metrics.unicast_sent == 0
+                || metrics
+                    .last_ack_us
+                    .is_some_and(|t| now_us.saturating_sub(t) <= self.link_timeout_us)
+        } else {
+            // No acks: the drone answers every poll, so silence means the link is gone (a
+            // drone that never answered is gone once the timeout has passed since opening).
+            now_us.saturating_sub(heard_us.unwrap_or(worker.opened_us)) <= self.link_timeout_us
+        };
         let pose = self
             .poses
             .lock()
@@ -502,10 +566,12 @@ impl RealBackend {
             }
             _ => {}
         }
-        // The drone's own state when its log client streams; else what the server inferred.
+        // The drone's own state when its log client streams (this firmware's flight state, or
+        // the stock supervisor's bits with the server's inference); else what it inferred.
         let t = telemetry.unwrap_or_default();
-        let status = match t.flight_state {
-            Some(ReportedFlightState::Known(s)) => crate::runtime::flight_status(s),
+        let status = match (t.flight_state, t.supervisor_info) {
+            (Some(ReportedFlightState::Known(s)), _) => crate::runtime::flight_status(s),
+            (_, Some(bits)) => stock_flight_status(bits, inf.status),
             _ => inf.status,
         };
         let half = yaw * 0.5;
@@ -529,6 +595,7 @@ impl RealBackend {
             current_a: t.current_a.unwrap_or_default(),
             link_quality_pct: metrics.link_quality_pct.map(|q| q as f32),
             mocap_ok,
+            no_force_estimate: profile == Some(LogProfile::Stock),
             ..DroneState::default()
         };
         let observed = Observed {

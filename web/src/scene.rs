@@ -180,7 +180,9 @@ impl Scene {
                 self.lines
                     .segment(d.position_m, d.setpoint_m, [0.3, 1.0, 0.6, 0.6]);
             }
-            if layers.forces {
+            // A drone without a force estimate (stock firmware) gets no arrow (the drone
+            // table's note says why).
+            if layers.forces && !d.no_force_estimate {
                 let f = d.force_n;
                 let rgba = state::force_colour(math::length(f), FORCE_FULL_SCALE_N);
                 let vector_m = math::scale(f, FORCE_ARROW_M_PER_N);
