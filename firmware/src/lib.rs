@@ -25,6 +25,7 @@ mod flight;
 pub mod math;
 pub mod motor;
 pub mod params;
+pub mod pil_wire;
 pub mod position;
 mod setpoints;
 pub mod state_machine;
