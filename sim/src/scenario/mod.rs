@@ -8,7 +8,7 @@ pub mod score;
 mod stick;
 
 pub use report::{ScenarioEvent, ScenarioReport, TraceSample};
-pub use runner::run;
+pub use runner::{run, run_with};
 pub use stick::{StickIntegrator, Sticks, smooth_sticks};
 
 impl Controller {

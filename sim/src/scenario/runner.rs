@@ -37,8 +37,21 @@ const LAND_TIMEOUT_S: f64 = 12.0;
 /// physics rate that is not a multiple of 500 Hz, a tilt out of range, no drones…) is an error,
 /// and nothing runs.
 pub fn run(name: ScenarioName, config: &ScenarioConfig) -> Result<ScenarioReport, ConfigError> {
+    run_with(name, config, &mut |_| {})
+}
+
+/// [`run`], with `attach` called on the world once it is built and before the first step: the
+/// place to attach a second flight computer to its drones ([`World::set_flight_computer`],
+/// e.g. the processor-in-the-loop guest, `docs/pil.md`). The script, the scoring and the
+/// report are those of [`run`]; the drones fly whatever their flight computers answer.
+pub fn run_with(
+    name: ScenarioName,
+    config: &ScenarioConfig,
+    attach: &mut dyn FnMut(&mut World),
+) -> Result<ScenarioReport, ConfigError> {
     let started = Instant::now();
     let mut run = Run::new(name, config)?;
+    attach(&mut run.world);
     match name {
         ScenarioName::Hover => hover(&mut run),
         ScenarioName::Step => step(&mut run),
