@@ -31,6 +31,8 @@ pub const MAX_PAYLOAD: usize = 255;
 pub const MAX_FRAME: usize = HEADER_LEN + MAX_PAYLOAD;
 /// Largest CRTP packet carried (header byte and up to 30 payload bytes, with room to spare).
 pub const CRTP_MAX: usize = 32;
+/// Instructions in the guest's calibration loop (5,000 iterations of `subs` and `bne`).
+pub const CALIBRATION_INSTRUCTIONS: u32 = 10_000;
 /// Most events one tick reply carries; more wait for the next reply (they keep their tick).
 pub const MAX_EVENTS_PER_REPLY: usize = 8;
 
@@ -128,6 +130,9 @@ pub enum GuestFrame {
         version: u8,
         /// Size of the painted stack window [bytes]: the most a tick's depth can read.
         stack_window_bytes: u32,
+        /// What the instruction counter read over a loop of exactly
+        /// [`CALIBRATION_INSTRUCTIONS`] instructions (the check that it counts instructions).
+        calibration: u32,
     },
     /// Answer to [`HostFrame::Start`] when a parameter was refused (nothing was started).
     StartFailed {
@@ -490,10 +495,12 @@ impl GuestFrame {
             Self::Ready {
                 version,
                 stack_window_bytes,
+                calibration,
             } => {
                 let mut w = Writer::new(buf, kind::READY);
                 w.u8(*version);
                 w.u32(*stack_window_bytes);
+                w.u32(*calibration);
                 w.finish()
             }
             Self::StartFailed { index } => {
@@ -532,6 +539,7 @@ impl GuestFrame {
             kind::READY => Self::Ready {
                 version: r.u8()?,
                 stack_window_bytes: r.u32()?,
+                calibration: r.u32()?,
             },
             kind::START_FAILED => Self::StartFailed { index: r.u16()? },
             kind::TICK_REPLY => {
@@ -692,6 +700,7 @@ mod tests {
         guest_round_trip(GuestFrame::Ready {
             version: VERSION,
             stack_window_bytes: 16 * 1024,
+            calibration: CALIBRATION_INSTRUCTIONS + 3,
         });
         guest_round_trip(GuestFrame::StartFailed { index: 12 });
         guest_round_trip(GuestFrame::TickReply(TickReply::default()));

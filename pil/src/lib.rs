@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
 use swarmdeck_firmware::pil_wire::{
-    GuestFrame, HEADER_LEN, HostFrame, MAX_FRAME, VERSION, parse_header,
+    CALIBRATION_INSTRUCTIONS, GuestFrame, HEADER_LEN, HostFrame, MAX_FRAME, VERSION, parse_header,
 };
 use swarmdeck_firmware::{Command, Event, MotorOutput, PARAM_TABLE, Params, TickInput};
 use swarmdeck_sim::FlightComputer;
@@ -39,6 +39,9 @@ pub struct QemuOptions {
     pub elf: PathBuf,
     /// Longest wait for the guest to open its pipes, or to answer one tick.
     pub timeout: Duration,
+    /// A parameter `(index in PARAM_TABLE, value)` the guest gets instead of the host's: the
+    /// self-check that a divergence between the two builds is seen (`None` in a real run).
+    pub guest_param_override: Option<(usize, f32)>,
 }
 
 /// A difference between the guest's and the host's motor output.
@@ -69,6 +72,8 @@ pub struct DroneStats {
     pub max_stack_bytes: u32,
     /// The guest's painted window [bytes] (a depth this large means the window overflowed).
     pub stack_window_bytes: u32,
+    /// What the guest's instruction counter read over its calibration loop.
+    pub calibration: u32,
     /// Commands and CRTP packets the guest refused that the host accepted.
     pub refused: u64,
     /// The guest firmware's events, in order.
@@ -125,10 +130,7 @@ fn read_frame(from: &mut File) -> Result<GuestFrame> {
 fn pipe_dir(tag: &str) -> Result<PathBuf> {
     static NEXT: AtomicU64 = AtomicU64::new(0);
     let n = NEXT.fetch_add(1, Ordering::Relaxed);
-    let dir = std::env::temp_dir().join(format!(
-        "swarmdeck-pil-{}-{n}-{tag}",
-        std::process::id()
-    ));
+    let dir = std::env::temp_dir().join(format!("swarmdeck-pil-{}-{n}-{tag}", std::process::id()));
     if dir.exists() {
         fs::remove_dir_all(&dir).with_context(|| format!("clearing {}", dir.display()))?;
     }
@@ -205,7 +207,10 @@ impl QemuFlightComputer {
                     }
                     if started.elapsed() > options.timeout {
                         let _ = lock(&child).kill();
-                        bail!("the guest did not open its pipes within {:?}", options.timeout);
+                        bail!(
+                            "the guest did not open its pipes within {:?}",
+                            options.timeout
+                        );
                     }
                 }
             }
@@ -221,12 +226,21 @@ impl QemuFlightComputer {
             GuestFrame::Ready {
                 version,
                 stack_window_bytes,
-            } if version == VERSION => lock(&stats).stack_window_bytes = stack_window_bytes,
+                calibration,
+            } if version == VERSION => {
+                let mut s = lock(&stats);
+                s.stack_window_bytes = stack_window_bytes;
+                s.calibration = calibration;
+            }
             other => bail!("the guest did not announce frame version {VERSION}: {other:?}"),
         }
         let mut setup = Vec::new();
         for index in 0..PARAM_TABLE.len() {
-            if let Some(value) = params.get_index(index) {
+            let value = match options.guest_param_override {
+                Some((i, v)) if i == index => Some(v),
+                _ => params.get_index(index),
+            };
+            if let Some(value) = value {
                 let index = u16::try_from(index).context("parameter index")?;
                 encode(&HostFrame::Param { index, value }, &mut setup);
             }
@@ -392,7 +406,10 @@ impl Drop for QemuFlightComputer {
         if status.is_some_and(|s| !s.success()) {
             let mut s = lock(&self.stats);
             if s.error.is_none() {
-                s.error = Some(format!("QEMU exited with {}", status.map_or_else(String::new, |s| s.to_string())));
+                s.error = Some(format!(
+                    "QEMU exited with {}",
+                    status.map_or_else(String::new, |s| s.to_string())
+                ));
             }
         }
         let _ = fs::remove_dir_all(&guest.dir);
@@ -430,9 +447,10 @@ impl InstructionStats {
 /// How the guest's events compare with the host build's (the scenario report's).
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct EventComparison {
-    /// Same kinds in the same order, each within one tick of the host's time.
+    /// Same kinds in the same order at the same times.
     pub matches: bool,
-    /// The guest's events as `(t [s], kind)`; `t` is the event's tick × 2 ms.
+    /// The guest's events as `(t [s], kind)`; `t` is (the event's tick − 1) × 2 ms, the
+    /// simulated time of that tick (the firmware's first tick is tick 1, at t = 0).
     pub guest: Vec<(f64, String)>,
     /// The host build's events for this drone.
     pub host: Vec<(f64, String)>,
@@ -440,14 +458,25 @@ pub struct EventComparison {
     pub max_dt_s: f64,
 }
 
+/// Instructions the counter may read beyond the calibration loop's own (the two timer reads
+/// and the loop's set-up).
+pub const CALIBRATION_SLACK: u32 = 16;
+
 /// One 500 Hz tick [s].
 const TICK_S: f64 = 0.002;
 
 /// Compares one drone's guest events with the host build's events in `report_events`.
-pub fn compare_events(drone: usize, guest: &[Event], report_events: &[ScenarioEvent]) -> EventComparison {
+pub fn compare_events(
+    drone: usize,
+    guest: &[Event],
+    report_events: &[ScenarioEvent],
+) -> EventComparison {
     let guest: Vec<(f64, String)> = guest
         .iter()
-        .map(|e| (f64::from(e.tick) * TICK_S, e.kind.name().to_string()))
+        .map(|e| {
+            let t = f64::from(e.tick.saturating_sub(1)) * TICK_S;
+            (t, e.kind.name().to_string())
+        })
         .collect();
     let host: Vec<(f64, String)> = report_events
         .iter()
@@ -461,7 +490,7 @@ pub fn compare_events(drone: usize, guest: &[Event], report_events: &[ScenarioEv
             g.1 == h.1
         });
     EventComparison {
-        matches: same_kinds && max_dt_s <= TICK_S + 1e-9,
+        matches: same_kinds && max_dt_s < 1e-6,
         guest,
         host,
         max_dt_s,
@@ -508,6 +537,10 @@ pub struct PilReport {
     pub stack_budget_bytes: u32,
     /// Instructions per tick over all drones (instructions, not cycles: `docs/pil.md`).
     pub instructions_per_tick: InstructionStats,
+    /// The counter check: `[counted, expected]` over the guest's calibration loop.
+    pub counter_calibration: [u32; 2],
+    /// The counter read within [`CALIBRATION_SLACK`] of the loop's instruction count.
+    pub counter_counts_instructions: bool,
     /// Largest |Δpwm| between the guest and the host build, any drone, any tick.
     pub max_abs_dpwm: u16,
     /// The largest allowed.
@@ -522,9 +555,9 @@ pub struct PilReport {
 }
 
 impl PilReport {
-    /// Both checks passed.
+    /// The flight matches, the stack fits and the counter counts instructions.
     pub fn passed(&self) -> bool {
-        self.matches_host && self.stack_fits
+        self.matches_host && self.stack_fits && self.counter_counts_instructions
     }
 }
 
@@ -563,8 +596,10 @@ pub fn fly(
     let mut drones = Vec::new();
     let mut all_instructions = Vec::new();
     let mut window = 0;
+    let mut calibration = 0;
     for (i, s) in stats.iter().enumerate() {
         let s = lock(s).clone();
+        calibration = calibration.max(s.calibration);
         all_instructions.extend_from_slice(&s.instructions);
         window = window.max(s.stack_window_bytes);
         drones.push(DroneReport {
@@ -597,6 +632,10 @@ pub fn fly(
         stack_window_bytes: window,
         stack_budget_bytes: STOCK_STABILIZER_STACK_BYTES,
         instructions_per_tick: InstructionStats::of(&all_instructions),
+        counter_calibration: [calibration, CALIBRATION_INSTRUCTIONS],
+        counter_counts_instructions: (CALIBRATION_INSTRUCTIONS
+            ..=CALIBRATION_INSTRUCTIONS + CALIBRATION_SLACK)
+            .contains(&calibration),
         max_abs_dpwm,
         tolerance_pwm,
         drones,
@@ -635,7 +674,7 @@ mod tests {
     }
 
     #[test]
-    fn events_match_only_in_kind_order_and_within_a_tick() {
+    fn events_match_only_in_kind_order_and_at_the_same_tick() {
         let guest = [
             Event {
                 tick: 1000,
@@ -647,22 +686,22 @@ mod tests {
             },
         ];
         let host = [
-            ev(2.001, "takeoff_complete"),
+            ev(1.998, "takeoff_complete"),
             ScenarioEvent {
                 drone: 1,
                 ..ev(3.0, "pose_lost")
             },
             ev(3.5, "command_refused:Busy"),
-            ev(4.0, "landing_detected"),
+            ev(3.998, "landing_detected"),
         ];
         let c = compare_events(0, &guest, &host);
         assert!(c.matches, "{c:?}");
-        assert!((c.max_dt_s - 0.001).abs() < 1e-9);
-        // Late by more than a tick.
-        let late = [ev(2.01, "takeoff_complete"), ev(4.0, "landing_detected")];
+        assert!(c.max_dt_s < 1e-9);
+        // A tick late.
+        let late = [ev(2.0, "takeoff_complete"), ev(3.998, "landing_detected")];
         assert!(!compare_events(0, &guest, &late).matches);
         // Another kind, or one missing.
-        let other = [ev(2.0, "takeoff_complete"), ev(4.0, "pose_lost")];
+        let other = [ev(1.998, "takeoff_complete"), ev(3.998, "pose_lost")];
         assert!(!compare_events(0, &guest, &other).matches);
         assert!(!compare_events(0, &guest, &host[..1]).matches);
     }

@@ -15,6 +15,7 @@ use swarmdeck_sim::scenario::{Controller, ScenarioConfig, ScenarioName};
 const USAGE: &str = "\
 usage: swarmdeck-pil [--scenario hover|step|...] [--json] [--drones N] [--seed N]
                      [--controller full|paper] [--tolerance-pwm N] [--elf PATH] [--qemu PATH]
+                     [--guest-param NAME=VALUE]
 
 Flies the scenario with every drone's firmware on QEMU's netduinoplus2 (STM32F405), lock-stepped
 with the simulator, and compares each tick's motor output with the host build's.
@@ -26,6 +27,9 @@ with the simulator, and compares each tick's motor output with the host build's.
   --tolerance-pwm N   largest |pwm difference| accepted (default 0: bit-identical)
   --elf PATH          guest ELF (default target/thumbv7em-none-eabihf/release/swarmdeck-pil-guest)
   --qemu PATH         emulator (default qemu-system-arm)
+  --guest-param NAME=VALUE
+                      the guest gets this parameter value instead of the host's (the
+                      self-check: the run must then be reported as diverging)
 ";
 
 struct Args {
@@ -49,6 +53,7 @@ fn parse(args: &[String]) -> Result<Args, String> {
             qemu: PathBuf::from("qemu-system-arm"),
             elf: default_elf(&target_dir),
             timeout: Duration::from_secs(20),
+            guest_param_override: None,
         },
     };
     let mut it = args.iter();
@@ -85,6 +90,16 @@ fn parse(args: &[String]) -> Result<Args, String> {
             "--tolerance-pwm" => {
                 let v = value(a)?;
                 out.tolerance_pwm = v.parse().map_err(|_| format!("bad tolerance {v:?}"))?;
+            }
+            "--guest-param" => {
+                let v = value(a)?;
+                let (name, x) = v
+                    .split_once('=')
+                    .ok_or_else(|| format!("--guest-param takes NAME=VALUE, not {v:?}"))?;
+                let index = swarmdeck_firmware::Params::index_of(name)
+                    .ok_or_else(|| format!("unknown parameter {name:?}"))?;
+                let x: f32 = x.parse().map_err(|_| format!("bad value in {v:?}"))?;
+                out.options.guest_param_override = Some((index, x));
             }
             "--elf" => out.options.elf = PathBuf::from(value(a)?),
             "--qemu" => out.options.qemu = PathBuf::from(value(a)?),
@@ -127,8 +142,12 @@ fn summary(r: &PilReport) -> String {
         r.instructions_per_tick.max
     );
     s += &format!(
-        "  matches host build: {}, stack fits: {}",
-        r.matches_host, r.stack_fits
+        "  matches host build: {}, stack fits: {}, counter counts instructions: {} ({} for {})",
+        r.matches_host,
+        r.stack_fits,
+        r.counter_counts_instructions,
+        r.counter_calibration[0],
+        r.counter_calibration[1]
     );
     s
 }
@@ -145,7 +164,12 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let report = match fly(args.scenario, &args.config, &args.options, args.tolerance_pwm) {
+    let report = match fly(
+        args.scenario,
+        &args.config,
+        &args.options,
+        args.tolerance_pwm,
+    ) {
         Ok(r) => r,
         Err(e) => {
             eprintln!("swarmdeck-pil: {e:#}");

@@ -4,6 +4,7 @@
 
 use crate::serve;
 use cortex_m_semihosting::{nr, syscall};
+use swarmdeck_firmware::pil_wire::CALIBRATION_INSTRUCTIONS;
 
 /// Host-to-guest pipe, relative to QEMU's working directory.
 const TO_GUEST: &[u8] = b"to_guest\0";
@@ -146,6 +147,22 @@ fn lowest_dirty(bottom: usize, top: usize) -> usize {
 impl serve::Meter for Meter {
     fn window_bytes(&self) -> u32 {
         WINDOW_BYTES as u32
+    }
+
+    fn calibrate(&mut self) -> u32 {
+        let iterations = CALIBRATION_INSTRUCTIONS / 2;
+        let start = count();
+        // SAFETY: a register-only countdown loop, two instructions per iteration.
+        unsafe {
+            core::arch::asm!(
+                "2:",
+                "subs {n}, #1",
+                "bne 2b",
+                n = inout(reg) iterations => _,
+                options(nomem, nostack),
+            );
+        }
+        count().wrapping_sub(start)
     }
 
     fn measure<R>(&mut self, f: impl FnOnce() -> R) -> (R, u32, u32) {

@@ -10,7 +10,10 @@
 
 #[cfg_attr(
     not(target_os = "none"),
-    allow(dead_code, reason = "on the host only the unit tests use the serve loop")
+    allow(
+        dead_code,
+        reason = "on the host only the unit tests use the serve loop"
+    )
 )]
 mod serve;
 

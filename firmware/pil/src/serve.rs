@@ -25,6 +25,8 @@ pub trait Meter {
     fn window_bytes(&self) -> u32;
     /// Runs `f` and returns its result, its instruction count and its stack depth [bytes].
     fn measure<R>(&mut self, f: impl FnOnce() -> R) -> (R, u32, u32);
+    /// The count over a loop of exactly [`CALIBRATION_INSTRUCTIONS`] instructions.
+    fn calibrate(&mut self) -> u32;
 }
 
 /// Why the serve loop ended other than by [`HostFrame::Quit`].
@@ -64,6 +66,7 @@ pub fn serve(chan: &mut impl Channel, meter: &mut impl Meter) -> Result<(), Serv
         &GuestFrame::Ready {
             version: VERSION,
             stack_window_bytes: meter.window_bytes(),
+            calibration: meter.calibrate(),
         },
     )?;
     let mut params = Params::default();
@@ -124,7 +127,7 @@ pub fn serve(chan: &mut impl Channel, meter: &mut impl Meter) -> Result<(), Serv
 mod tests {
     use super::*;
     use std::collections::VecDeque;
-    use swarmdeck_firmware::pil_wire::GuestFrame;
+    use swarmdeck_firmware::pil_wire::{CALIBRATION_INSTRUCTIONS, GuestFrame};
     use swarmdeck_firmware::{Command, ImuSample, MotorOutput, PowerSample, TickInput, Vec3};
     use swarmdeck_firmware::{MocapPose, PARAM_TABLE, Quat};
 
@@ -157,6 +160,9 @@ mod tests {
         fn measure<R>(&mut self, f: impl FnOnce() -> R) -> (R, u32, u32) {
             self.0 += 1;
             (f(), self.0, 100)
+        }
+        fn calibrate(&mut self) -> u32 {
+            CALIBRATION_INSTRUCTIONS
         }
     }
 
@@ -230,7 +236,8 @@ mod tests {
             got[0],
             GuestFrame::Ready {
                 version: VERSION,
-                stack_window_bytes: 4096
+                stack_window_bytes: 4096,
+                calibration: CALIBRATION_INSTRUCTIONS,
             }
         );
         assert_eq!(got.len(), 1 + expected.len());
@@ -303,9 +310,6 @@ mod tests {
             input: frames(&[HostFrame::Start { radio_id: 0 }]),
             output: Vec::new(),
         };
-        assert_eq!(
-            serve(&mut chan, &mut Counting(0)),
-            Err(ServeError::Channel)
-        );
+        assert_eq!(serve(&mut chan, &mut Counting(0)), Err(ServeError::Channel));
     }
 }
