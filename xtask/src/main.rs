@@ -9,6 +9,8 @@
 //! - `cargo xtask bench-peers [OUT]`: our simulator's throughput side by side with peer simulators.
 //! - `cargo xtask robustness [-- ARGS]`: the robustness matrix (`swarmdeck robustness`), written
 //!   into BENCHMARKS.md between its markers.
+//! - `cargo xtask pil [ARGS]`: processor-in-the-loop, a scenario flown by the firmware on QEMU's
+//!   emulated STM32F405 (`pil.rs`, `docs/pil.md`).
 //!
 //! Only std and anyhow: this crate must build before anything else works.
 
@@ -20,6 +22,8 @@ use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
+
+mod pil;
 
 /// Bare-metal target of the Crazyflie 2.x (STM32F405, Cortex-M4F).
 const FIRMWARE_TARGET: &str = "thumbv7em-none-eabihf";
@@ -58,6 +62,10 @@ commands:
                      build release, fly every scenario under every perturbation of the
                      robustness matrix (`swarmdeck robustness ARGS`), and write its table into
                      BENCHMARKS.md between the robustness markers
+  pil [ARGS]         processor-in-the-loop: install qemu-system-arm if missing, build the
+                     guest for thumbv7em-none-eabihf, fly a scenario with the firmware on the
+                     emulated STM32F405 against the simulator (`--scenario hover|step --json`;
+                     `--help` for the rest) and compare it with the host build
 ";
 
 fn main() -> ExitCode {
@@ -89,6 +97,7 @@ fn real_main() -> Result<()> {
         Some("bench-web") => bench_web(),
         Some("bench-peers") => bench_peers(&rest),
         Some("robustness") => robustness(&rest),
+        Some("pil") => pil::pil(&rest),
         Some("help" | "-h" | "--help") => {
             print!("{USAGE}");
             Ok(())
@@ -181,6 +190,10 @@ fn test_steps() -> Vec<Step> {
         Step {
             name: "tests",
             action: Action::Cargo(&["test", "--workspace"]),
+        },
+        Step {
+            name: "processor-in-the-loop (QEMU STM32F405: hover, step)",
+            action: Action::Func(pil::check),
         },
         Step {
             name: "fuzz the CRTP decoder (60 s)",
