@@ -583,7 +583,7 @@ mod tests {
     fn host_round_trip(f: HostFrame) {
         let mut buf = [0u8; MAX_FRAME];
         let n = f.encode(&mut buf);
-        assert!(n <= MAX_FRAME && n >= HEADER_LEN);
+        assert!((HEADER_LEN..=MAX_FRAME).contains(&n));
         assert_eq!(usize::from(buf[3]), n - HEADER_LEN, "{f:?}");
         let (back, used) = HostFrame::decode_from(&buf[..n]).unwrap();
         assert_eq!(used, n);

@@ -187,7 +187,7 @@ impl QemuFlightComputer {
         let child = Arc::new(Mutex::new(child));
         // Opening a pipe blocks until the other end opens it: do it aside, and give up when
         // QEMU exits or the timeout passes (the blocked thread is then left behind).
-        let (tx, rx) = std::sync::mpsc::channel();
+        let (tx, rx) = std::sync::mpsc::sync_channel(1);
         let d = dir.clone();
         std::thread::spawn(move || {
             let opened = (|| -> std::io::Result<(File, File)> {

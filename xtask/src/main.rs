@@ -66,6 +66,8 @@ commands:
                      guest for thumbv7em-none-eabihf, fly a scenario with the firmware on the
                      emulated STM32F405 against the simulator (`--scenario hover|step --json`;
                      `--help` for the rest) and compare it with the host build
+  pil-check          the CI step alone: hover and step must match the host build and fit the
+                     stack budget, and a guest with one parameter changed must be caught
 ";
 
 fn main() -> ExitCode {
@@ -98,6 +100,7 @@ fn real_main() -> Result<()> {
         Some("bench-peers") => bench_peers(&rest),
         Some("robustness") => robustness(&rest),
         Some("pil") => pil::pil(&rest),
+        Some("pil-check") => pil::check(),
         Some("help" | "-h" | "--help") => {
             print!("{USAGE}");
             Ok(())

@@ -46,7 +46,14 @@ fn build_guest() -> Result<PathBuf> {
         "-D",
         "warnings",
     ]))?;
-    run_status(cargo().args(["build", "-p", GUEST, "--target", FIRMWARE_TARGET, "--release"]))?;
+    run_status(cargo().args([
+        "build",
+        "-p",
+        GUEST,
+        "--target",
+        FIRMWARE_TARGET,
+        "--release",
+    ]))?;
     let elf = target_dir()
         .join(FIRMWARE_TARGET)
         .join("release")
@@ -116,7 +123,13 @@ pub(crate) fn check() -> Result<()> {
     let (code, json) = fly(
         &elf,
         &qemu,
-        &["--scenario", "hover", "--json", "--guest-param", "att.kDO=2.5"],
+        &[
+            "--scenario",
+            "hover",
+            "--json",
+            "--guest-param",
+            "att.kDO=2.5",
+        ],
     )?;
     if code != 1 || !json.contains("\"matches_host\":false") {
         bail!(

@@ -196,7 +196,7 @@ mod tests {
                 battery_v: 4.0,
                 current_a: 0.5,
             },
-            pose: (k % 2 == 0).then_some(MocapPose {
+            pose: k.is_multiple_of(2).then_some(MocapPose {
                 position_m: Vec3::new(0.0, 0.0, 0.0),
                 mocap_from_marker: Quat::IDENTITY,
             }),
