@@ -657,6 +657,66 @@ mod tests {
     use super::*;
     use swarmdeck_firmware::EventKind;
 
+    fn options(qemu: &str, elf: PathBuf, timeout_ms: u64) -> QemuOptions {
+        QemuOptions {
+            qemu: PathBuf::from(qemu),
+            elf,
+            timeout: Duration::from_millis(timeout_ms),
+            guest_param_override: None,
+        }
+    }
+
+    /// A file that exists, to stand in for the ELF where QEMU never reads it.
+    fn some_file() -> PathBuf {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("Cargo.toml")
+    }
+
+    #[test]
+    fn a_missing_elf_or_emulator_is_an_error_before_anything_runs() {
+        let p = Params::full();
+        let e = QemuFlightComputer::spawn(
+            &options("qemu-system-arm", "/no/such.elf".into(), 1000),
+            &p,
+            0,
+        )
+        .err()
+        .unwrap();
+        assert!(format!("{e:#}").contains("does not exist"), "{e:#}");
+        let e = QemuFlightComputer::spawn(&options("/no/such/qemu", some_file(), 1000), &p, 0)
+            .err()
+            .unwrap();
+        assert!(format!("{e:#}").contains("starting"), "{e:#}");
+    }
+
+    #[test]
+    fn an_emulator_that_exits_or_hangs_before_the_guest_opens_its_pipes_is_an_error() {
+        let p = Params::full();
+        // `false` exits at once with status 1.
+        let e = QemuFlightComputer::spawn(&options("false", some_file(), 5000), &p, 0)
+            .err()
+            .unwrap();
+        assert!(format!("{e:#}").contains("QEMU exited before"), "{e:#}");
+        // A stand-in that never opens the pipes: given up after the timeout, and killed.
+        let dir = std::env::temp_dir().join(format!("swarmdeck-pil-test-{}", std::process::id()));
+        fs::create_dir_all(&dir).unwrap();
+        let script = dir.join("hang.sh");
+        fs::write(&script, "#!/bin/sh\nexec sleep 30\n").unwrap();
+        let chmod = Process::new("chmod")
+            .arg("+x")
+            .arg(&script)
+            .status()
+            .unwrap();
+        assert!(chmod.success());
+        let started = Instant::now();
+        let e =
+            QemuFlightComputer::spawn(&options(script.to_str().unwrap(), some_file(), 300), &p, 0)
+                .err()
+                .unwrap();
+        assert!(format!("{e:#}").contains("did not open its pipes"), "{e:#}");
+        assert!(started.elapsed() < Duration::from_secs(10));
+        let _ = fs::remove_dir_all(&dir);
+    }
+
     #[test]
     fn instruction_statistics() {
         let s = InstructionStats::of(&[5, 1, 9, 3, 7]);

@@ -119,3 +119,51 @@ fn refused_commands_and_packets_are_not_forwarded_and_unknown_drones_are_errors(
     drop(seen);
     assert!(w.set_flight_computer(5, None).is_err());
 }
+
+/// `scenario::run_with` attaches before the first step: a pass-through flight computer gets
+/// every tick and the scenario's CRTP packets and gives the report of `scenario::run`; one that
+/// keeps the motors off never takes off.
+#[test]
+fn a_scenario_run_flies_the_attached_flight_computer() {
+    use swarmdeck_sim::scenario::{self, ScenarioConfig, ScenarioName};
+    let config = ScenarioConfig::default();
+    let plain = scenario::run(ScenarioName::Hover, &config).unwrap();
+    let mut seen = Vec::new();
+    let attach_all = |motors_off: bool, seen: &mut Vec<Arc<Mutex<Seen>>>| {
+        let config = config.clone();
+        let mut hook = |w: &mut World| {
+            for i in 0..w.drone_count() {
+                let s = Arc::new(Mutex::new(Seen::default()));
+                let fc = Recorder {
+                    seen: Arc::clone(&s),
+                    motors_off,
+                };
+                assert!(
+                    w.set_flight_computer(i, Some(Box::new(fc)))
+                        .unwrap()
+                        .is_none()
+                );
+                seen.push(s);
+            }
+        };
+        scenario::run_with(ScenarioName::Hover, &config, &mut hook).unwrap()
+    };
+    let through = attach_all(false, &mut seen);
+    assert_eq!(through.rmse_m, plain.rmse_m);
+    assert_eq!(through.events, plain.events);
+    let s = seen[0].lock().unwrap();
+    assert!(s.ticks > 10_000, "{} ticks", s.ticks);
+    assert!(
+        !s.crtp.is_empty(),
+        "the scenario's packets were not forwarded"
+    );
+    assert!(s.poses > 1000);
+    drop(s);
+    let mut off = Vec::new();
+    let grounded = attach_all(true, &mut off);
+    assert!(
+        !grounded.events.iter().any(|e| e.kind == "takeoff_complete"),
+        "{:?}",
+        grounded.events
+    );
+}
