@@ -203,10 +203,13 @@ impl QemuFlightComputer {
                 Ok(r) => break r.context("opening the guest's pipes")?,
                 Err(_) => {
                     if let Some(status) = lock(&child).try_wait()? {
+                        let _ = fs::remove_dir_all(&dir);
                         bail!("QEMU exited before the guest opened its pipes: {status}");
                     }
                     if started.elapsed() > options.timeout {
                         let _ = lock(&child).kill();
+                        let _ = lock(&child).wait();
+                        let _ = fs::remove_dir_all(&dir);
                         bail!(
                             "the guest did not open its pipes within {:?}",
                             options.timeout
