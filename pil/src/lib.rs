@@ -720,6 +720,53 @@ mod tests {
         let _ = fs::remove_dir_all(&dir);
     }
 
+    /// A stand-in guest (Python, run as the "emulator" in the pipes' folder) that opens the
+    /// pipes and announces itself like the real one, then reads and never answers.
+    const SILENT_GUEST: &str = "#!/usr/bin/env python3
+import time
+rx = open('to_guest', 'rb', buffering=0)
+tx = open('from_guest', 'wb', buffering=0)
+tx.write(bytes([0x53, 1, 0x81, 9, 1, 0, 64, 0, 0, 0x15, 0x27, 0, 0]))
+while rx.read(4096):
+    pass
+time.sleep(60)
+";
+
+    #[test]
+    fn a_guest_that_stops_answering_is_killed_and_the_drone_flies_the_host_build() {
+        let dir = std::env::temp_dir().join(format!("swarmdeck-pil-silent-{}", std::process::id()));
+        fs::create_dir_all(&dir).unwrap();
+        let script = dir.join("silent.py");
+        fs::write(&script, SILENT_GUEST).unwrap();
+        assert!(
+            Process::new("chmod")
+                .arg("+x")
+                .arg(&script)
+                .status()
+                .unwrap()
+                .success()
+        );
+        let (mut fc, stats) = QemuFlightComputer::spawn(
+            &options(script.to_str().unwrap(), some_file(), 500),
+            &Params::full(),
+            0,
+        )
+        .unwrap();
+        assert_eq!(lock(&stats).stack_window_bytes, 16 * 1024);
+        let reference = MotorOutput { pwm: [1, 2, 3, 4] };
+        let started = Instant::now();
+        let out = fc.tick(&TickInput::default(), &reference);
+        assert_eq!(out, reference);
+        assert!(started.elapsed() < Duration::from_secs(10));
+        let error = lock(&stats).error.clone().unwrap();
+        assert!(error.contains("reading from the guest"), "{error}");
+        // From then on the host build flies, without waiting.
+        assert_eq!(fc.tick(&TickInput::default(), &reference), reference);
+        assert_eq!(lock(&stats).ticks, 0);
+        drop(fc);
+        let _ = fs::remove_dir_all(&dir);
+    }
+
     #[test]
     fn instruction_statistics() {
         let s = InstructionStats::of(&[5, 1, 9, 3, 7]);
