@@ -11,6 +11,8 @@
 //!   into BENCHMARKS.md between its markers.
 //! - `cargo xtask pyenv`: the Python venv the interop tests use (`target/pyenv`: cflib, mcap,
 //!   cfclient with PyQt6), as `cargo xtask test` makes it.
+//! - `cargo xtask pil [ARGS]`: processor-in-the-loop, a scenario flown by the firmware on QEMU's
+//!   emulated STM32F405 (`pil.rs`, `docs/pil.md`).
 //!
 //! Only std and anyhow: this crate must build before anything else works.
 
@@ -22,6 +24,8 @@ use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
+
+mod pil;
 
 /// Bare-metal target of the Crazyflie 2.x (STM32F405, Cortex-M4F).
 const FIRMWARE_TARGET: &str = "thumbv7em-none-eabihf";
@@ -62,6 +66,12 @@ commands:
                      BENCHMARKS.md between the robustness markers
   pyenv              make target/pyenv, the Python venv of the interop tests (cflib, mcap,
                      cfclient with PyQt6 from PyPI; Debian's Qt libraries when missing)
+  pil [ARGS]         processor-in-the-loop: install qemu-system-arm if missing, build the
+                     guest for thumbv7em-none-eabihf, fly a scenario with the firmware on the
+                     emulated STM32F405 against the simulator (`--scenario hover|step --json`;
+                     `--help` for the rest) and compare it with the host build
+  pil-check          the CI step alone: hover and step must match the host build and fit the
+                     stack budget, and a guest with one parameter changed must be caught
 ";
 
 fn main() -> ExitCode {
@@ -99,6 +109,8 @@ fn real_main() -> Result<()> {
             }
             ensure_cflib_venv()
         }
+        Some("pil") => pil::pil(&rest),
+        Some("pil-check") => pil::check(),
         Some("help" | "-h" | "--help") => {
             print!("{USAGE}");
             Ok(())
@@ -191,6 +203,10 @@ fn test_steps() -> Vec<Step> {
         Step {
             name: "tests",
             action: Action::Cargo(&["test", "--workspace"]),
+        },
+        Step {
+            name: "processor-in-the-loop (QEMU STM32F405: hover, step)",
+            action: Action::Func(pil::check),
         },
         Step {
             name: "fuzz the CRTP decoder (60 s)",
