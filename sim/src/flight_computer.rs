@@ -8,7 +8,7 @@
 //! each tick so that a runner can compare the two tick by tick. The motors are driven by what the
 //! flight computer returns (unless a motor override is set, which wins over both).
 
-use swarmdeck_firmware::{Command, MotorOutput, TickInput};
+use swarmdeck_firmware::{Command, FlightState, MotorOutput, TickInput};
 
 /// A flight computer attached to one simulated drone ([`World::set_flight_computer`](crate::World::set_flight_computer)).
 ///
@@ -29,6 +29,12 @@ pub trait FlightComputer: Send {
     /// One 500 Hz firmware tick: `input` is exactly what the simulator's own firmware got,
     /// `reference` what it answered. Returns the motor output to fly with.
     fn tick(&mut self, input: &TickInput, reference: &MotorOutput) -> MotorOutput;
+
+    /// The flight state this flight computer is in, if it reports one (the scenarios check it
+    /// instead of the reference firmware's: [`World::flight_state`](crate::World::flight_state)).
+    fn flight_state(&self) -> Option<FlightState> {
+        None
+    }
 }
 
 /// The slot a drone keeps its flight computer in. It is only ever used through `&mut` (the
@@ -45,6 +51,11 @@ impl FlightComputerSlot {
             .get_mut()
             .unwrap_or_else(std::sync::PoisonError::into_inner)
             .as_mut()
+    }
+
+    /// The attached flight computer's state, if one is attached, free and reports one.
+    pub(crate) fn flight_state(&self) -> Option<FlightState> {
+        self.0.try_lock().ok()?.as_ref()?.flight_state()
     }
 
     /// Attaches `computer` (or detaches with `None`), returning the one it replaces.

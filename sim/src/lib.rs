@@ -67,6 +67,7 @@
 pub mod battery;
 pub mod bench;
 mod broadphase;
+pub mod c_abi;
 pub mod config;
 pub mod constants;
 mod drone;

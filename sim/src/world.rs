@@ -336,6 +336,15 @@ impl World {
         Ok(d.flight_computer.replace(computer))
     }
 
+    /// Drone `i`'s flight state as the flight code that flies it reports it: an attached
+    /// [`FlightComputer`]'s when it reports one, else the drone's own firmware's.
+    pub fn flight_state(&self, i: usize) -> Option<swarmdeck_firmware::FlightState> {
+        let d = self.drones.get(i)?;
+        d.flight_computer
+            .flight_state()
+            .or_else(|| Some(d.crtp.firmware().state()))
+    }
+
     /// Drone `i`'s firmware.
     pub fn firmware(&self, i: usize) -> Option<&Firmware> {
         self.drones.get(i).map(|d| d.crtp.firmware())

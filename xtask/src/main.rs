@@ -10,7 +10,14 @@
 //! - `cargo xtask robustness [-- ARGS]`: the robustness matrix (`swarmdeck robustness`), written
 //!   into BENCHMARKS.md between its markers.
 //!
-//! Only std and anyhow: this crate must build before anything else works.
+//! - `cargo xtask crazyflie-app`: the out-of-tree app for the stock Crazyflie firmware: the
+//!   static library with its symbol, flash and RAM checks, and `cf2.bin` when
+//!   `CRAZYFLIE_FIRMWARE_DIR` names a firmware checkout (`crazyflie_app.rs`).
+//!
+//! Only std, anyhow and `object` (reading the app's archive): this crate must build before
+//! anything else works.
+
+mod crazyflie_app;
 
 use std::env;
 use std::ffi::OsString;
@@ -22,7 +29,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, bail};
 
 /// Bare-metal target of the Crazyflie 2.x (STM32F405, Cortex-M4F).
-const FIRMWARE_TARGET: &str = "thumbv7em-none-eabihf";
+pub(crate) const FIRMWARE_TARGET: &str = "thumbv7em-none-eabihf";
 
 /// The browser's target.
 const WASM_TARGET: &str = "wasm32-unknown-unknown";
@@ -54,6 +61,9 @@ commands:
   bench-peers [OUT]  build release, then run ../shared/bench/peers/bench_peers.sh with our
                      simulator in the same run (OUT defaults to out/bench-peers.jsonl;
                      SETS, PEERS, OURS_NS etc. are passed through to the script)
+  crazyflie-app      build the Crazyflie app library (firmware/crazyflie-app) for the STM32F405,
+                     check its symbols and its flash and RAM budget; with CRAZYFLIE_FIRMWARE_DIR
+                     set to a crazyflie-firmware checkout, also build cf2.bin with it
   robustness [-- ARGS]
                      build release, fly every scenario under every perturbation of the
                      robustness matrix (`swarmdeck robustness ARGS`), and write its table into
@@ -89,6 +99,7 @@ fn real_main() -> Result<()> {
         Some("bench-web") => bench_web(),
         Some("bench-peers") => bench_peers(&rest),
         Some("robustness") => robustness(&rest),
+        Some("crazyflie-app") => crazyflie_app::crazyflie_app(&rest),
         Some("help" | "-h" | "--help") => {
             print!("{USAGE}");
             Ok(())
@@ -155,6 +166,13 @@ fn test_steps() -> Vec<Step> {
                 FIRMWARE_TARGET,
                 "--release",
             ]),
+        },
+        Step {
+            name: "crazyflie app: library, symbols, flash and RAM",
+            action: Action::Func(|| {
+                let lib = crazyflie_app::build_library()?;
+                crazyflie_app::check_library(&lib)
+            }),
         },
         Step {
             name: "clippy (web, wasm32)",
@@ -258,7 +276,7 @@ fn ensure_targets() -> Result<()> {
 }
 
 /// Installs one target (idempotent); without rustup, checks it is in the sysroot.
-fn ensure_target(target: &str) -> Result<()> {
+pub(crate) fn ensure_target(target: &str) -> Result<()> {
     let mut rustup = Command::new("rustup");
     rustup.args(["target", "add", target]);
     match run_status(&mut rustup) {
@@ -694,7 +712,7 @@ static WEB_DIST: OnceLock<PathBuf> = OnceLock::new();
 
 /// `cargo`, as the one that started us (`CARGO`), run in the workspace root. Once the web console
 /// is built, `SWARMDECK_WEB_DIST` points at it so `swarmdeck` embeds it (see `server/build.rs`).
-fn cargo() -> Command {
+pub(crate) fn cargo() -> Command {
     let mut cmd = Command::new(env::var_os("CARGO").unwrap_or_else(|| "cargo".into()));
     cmd.current_dir(workspace_root());
     if let Some(site) = WEB_DIST.get() {
@@ -704,13 +722,13 @@ fn cargo() -> Command {
 }
 
 /// The workspace root: xtask lives one folder below it.
-fn workspace_root() -> PathBuf {
+pub(crate) fn workspace_root() -> PathBuf {
     let manifest_dir = Path::new(env!("CARGO_MANIFEST_DIR"));
     manifest_dir.parent().unwrap_or(manifest_dir).to_path_buf()
 }
 
 /// The cargo target directory (`CARGO_TARGET_DIR` if set, else `target/` in the root).
-fn target_dir() -> PathBuf {
+pub(crate) fn target_dir() -> PathBuf {
     match env::var_os("CARGO_TARGET_DIR") {
         Some(dir) => {
             let dir = PathBuf::from(dir);
@@ -725,7 +743,7 @@ fn target_dir() -> PathBuf {
 }
 
 /// Runs a command with stdin closed (CI has none) and fails with its command line on error.
-fn run_status(cmd: &mut Command) -> Result<()> {
+pub(crate) fn run_status(cmd: &mut Command) -> Result<()> {
     cmd.stdin(Stdio::null());
     let line = format!(
         "{} {}",
@@ -746,7 +764,7 @@ fn run_status(cmd: &mut Command) -> Result<()> {
 }
 
 /// Looks a program up on `PATH`.
-fn which(program: &str) -> Option<PathBuf> {
+pub(crate) fn which(program: &str) -> Option<PathBuf> {
     env::split_paths(&env::var_os("PATH")?)
         .map(|dir| dir.join(format!("{program}{}", env::consts::EXE_SUFFIX)))
         .find(|path| path.is_file())

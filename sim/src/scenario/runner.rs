@@ -224,6 +224,13 @@ impl Run {
             )
         });
         let mut world = World::new(wc, &spawns)?;
+        if let Some(factory) = config.flight_computer {
+            for i in 0..spawns.len() {
+                if let Some(fc) = (factory.make)(i) {
+                    world.set_flight_computer(i, Some(fc))?;
+                }
+            }
+        }
         if radio.is_some() {
             world.set_mocap_link(MocapLink::Crtp);
         }
@@ -396,7 +403,7 @@ impl Run {
     fn check_state(&mut self, state: FlightState) {
         let t = self.t();
         for i in 0..self.drones() {
-            let now = self.world.firmware(i).map(|f| f.state());
+            let now = self.world.flight_state(i);
             // A drone reacting to a collision is flying.
             let flying_alike =
                 state == FlightState::Flying && now == Some(FlightState::CollisionReaction);
@@ -407,7 +414,7 @@ impl Run {
     }
 
     fn all_in(&self, state: FlightState) -> bool {
-        (0..self.drones()).all(|i| self.world.firmware(i).is_some_and(|f| f.state() == state))
+        (0..self.drones()).all(|i| self.world.flight_state(i) == Some(state))
     }
 
     fn sample(&mut self) {
@@ -908,9 +915,7 @@ fn collision_hard(run: &mut Run) {
     // 7: 1.6 s after each drone's last reaction ended (re-arm after 1.5 s).
     run.wait_until(4.0, |r| {
         (0..r.drones()).all(|i| {
-            r.world
-                .firmware(i)
-                .is_some_and(|f| f.state() == FlightState::Flying)
+            r.world.flight_state(i) == Some(FlightState::Flying)
         })
     });
     let now = run.t();
@@ -1011,9 +1016,7 @@ fn swarm(run: &mut Run) {
         LAND_TIMEOUT_S,
         |_, i, _| (i != LANDER).then(|| Command::Setpoint(target(i, 1.0))),
         |r| {
-            r.world
-                .firmware(LANDER)
-                .is_some_and(|f| f.state() == FlightState::Landed)
+            r.world.flight_state(LANDER) == Some(FlightState::Landed)
         },
     );
     // The lander must be down, every other drone flying.
@@ -1024,7 +1027,7 @@ fn swarm(run: &mut Run) {
         } else {
             FlightState::Flying
         };
-        let now = run.world.firmware(i).map(|f| f.state());
+        let now = run.world.flight_state(i);
         if now != Some(want) && run.crash.is_none() {
             run.crash = Some((t, i, format!("in state {now:?}, expected {want:?}")));
         }

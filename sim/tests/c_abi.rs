@@ -1,0 +1,108 @@
+//! The drone flown through the C ABI of the stock firmware's app layer (`swarmdeck_sim::c_abi`:
+//! the app crate called as the stock stabilizer loop calls it, with the stock commander, units
+//! and power distribution around it) flies the hover and step scenarios as the native firmware
+//! does, and a unit mistake in the glue (gyro in rad/s) makes that comparison fail.
+
+use std::sync::Mutex;
+
+use swarmdeck_sim::FlightComputer;
+use swarmdeck_sim::c_abi::{CAbiFlightComputer, UnitMistake};
+use swarmdeck_sim::scenario::{FlightComputerFactory, ScenarioConfig, ScenarioName, ScenarioReport, run};
+
+/// The stock ABI has one app per process: these tests take turns.
+static SERIAL: Mutex<()> = Mutex::new(());
+
+/// Largest distance between the native and the C-ABI drone's true positions over the scored
+/// window [m]. Why not f32-close: the two flights differ where the stock firmware around the
+/// app differs from our own, and only there (`docs/crazyflie-app.md`, "The host side"): the
+/// stock thrust map (the 2.1+ propellers' polynomial with its battery compensation) against our
+/// Förster map on a plant drawn around Förster's figures (≈ 15 % more thrust per command at
+/// hover, taken up by the force observer and the mass estimate), the stock take-off (a 2 s
+/// 7th-order polynomial, not our ramp), IMU samples held for two 1 kHz steps. Measured with
+/// seed 1: see the assertion messages; a unit or frame mistake moves the drone by decimetres.
+const TOLERANCE_M: f64 = 0.05;
+
+fn config(factory: Option<FlightComputerFactory>) -> ScenarioConfig {
+    ScenarioConfig {
+        seed: 1,
+        flight_computer: factory,
+        ..ScenarioConfig::default()
+    }
+}
+
+fn fly(name: ScenarioName, factory: Option<FlightComputerFactory>) -> ScenarioReport {
+    run(name, &config(factory)).expect("scenario runs")
+}
+
+/// The trace samples of a run's scored window.
+fn window(r: &ScenarioReport) -> impl Iterator<Item = [f32; 3]> + '_ {
+    let [t0, t1] = r.scored_window_s;
+    r.trace
+        .iter()
+        .filter(move |s| s.t_s >= t0 && s.t_s <= t1)
+        .map(|s| s.position_m)
+}
+
+/// Largest position difference over the scored windows, sample by sample from their starts
+/// (the script runs the same from there; before, the two take-offs differ in length).
+fn deviation(native: &ScenarioReport, other: &ScenarioReport) -> f64 {
+    window(native)
+        .zip(window(other))
+        .map(|(a, b)| {
+            let d: f32 = (0..3).map(|k| (a[k] - b[k]).powi(2)).sum();
+            f64::from(d.sqrt())
+        })
+        .fold(0.0, f64::max)
+}
+
+fn mistaken_gyro(drone: usize) -> Option<Box<dyn FlightComputer>> {
+    (drone == 0)
+        .then(|| CAbiFlightComputer::new(UnitMistake::GyroRadPerSecond))
+        .flatten()
+        .map(|f| Box::new(f) as Box<dyn FlightComputer>)
+}
+
+#[test]
+fn hover_and_step_through_the_c_abi_match_the_native_flight() {
+    let _turn = SERIAL.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    for name in [ScenarioName::Hover, ScenarioName::Step] {
+        let native = fly(name, None);
+        let cabi = fly(name, Some(FlightComputerFactory::C_ABI));
+        assert!(!native.crashed, "{name:?} native: {:?}", native.crash_reason);
+        assert!(!cabi.crashed, "{name:?} C ABI: {:?}", cabi.crash_reason);
+        let d = deviation(&native, &cabi);
+        eprintln!(
+            "{name:?}: max |Δp| {d:.4} m, RMSE native {:.4} m, C ABI {:.4} m",
+            native.rmse_m, cabi.rmse_m
+        );
+        assert!(d < TOLERANCE_M, "{name:?}: the C-ABI flight is {d:.3} m off the native one");
+    }
+}
+
+#[test]
+fn a_gyro_in_rad_per_s_makes_the_comparison_fail() {
+    let _turn = SERIAL.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    let native = fly(ScenarioName::Hover, None);
+    let wrong = fly(
+        ScenarioName::Hover,
+        Some(FlightComputerFactory {
+            name: "c-abi-gyro-rad",
+            make: mistaken_gyro,
+        }),
+    );
+    let d = deviation(&native, &wrong);
+    eprintln!("gyro in rad/s: max |Δp| {d:.3} m, crashed {}", wrong.crashed);
+    assert!(
+        wrong.crashed || d > TOLERANCE_M,
+        "a gyro 57× too small went unnoticed ({d:.4} m)"
+    );
+}
+
+#[test]
+fn only_one_c_abi_drone_per_process() {
+    let _turn = SERIAL.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    let first = CAbiFlightComputer::new(UnitMistake::None).expect("the first one");
+    assert!(CAbiFlightComputer::new(UnitMistake::None).is_none());
+    drop(first);
+    assert!(CAbiFlightComputer::new(UnitMistake::None).is_some());
+}
