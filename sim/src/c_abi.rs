@@ -30,12 +30,12 @@ use swarmdeck_crazyflie_app::abi::{
 };
 use swarmdeck_crazyflie_app::ffi;
 use swarmdeck_firmware::{Command, FlightState, MotorOutput, TickInput, Vec3, YawSetpoint};
-use swarmdeck_protocol::commander::Setpoint as WireSetpoint;
-use swarmdeck_protocol::high_level::HighLevel;
 use swarmdeck_protocol::Uplink;
-use swarmdeck_protocol::supervisor::SupervisorCommand;
 use swarmdeck_protocol::commander::MetaCommand;
+use swarmdeck_protocol::commander::Setpoint as WireSetpoint;
 use swarmdeck_protocol::decompress_quat;
+use swarmdeck_protocol::high_level::HighLevel;
+use swarmdeck_protocol::supervisor::SupervisorCommand;
 
 use crate::flight_computer::FlightComputer;
 
@@ -46,12 +46,7 @@ const THRUST_MAX_N: f32 = 0.12;
 /// Stock `THRUST_MIN` per motor [N] (same platform).
 const THRUST_MIN_N: f32 = 0.012_817_579;
 /// Stock thrust polynomial in motor voltage, `F = c0 + c1 v + c2 v² + c3 v³` [N] (2.1+ props).
-const VMOTOR2THRUST: [f32; 4] = [
-    -0.024_765_379,
-    0.065_237_935,
-    -0.026_792_505,
-    0.006_776_789,
-];
+const VMOTOR2THRUST: [f32; 4] = [-0.024_765_38, 0.065_237_94, -0.026_792_505, 0.006_776_789];
 /// Stock `ARM_LENGTH` [m] and `THRUST2TORQUE` [m] (force-torque mode only).
 const ARM_LENGTH_M: f32 = 0.046;
 const THRUST2TORQUE_M: f32 = 0.006_992_895;
@@ -536,7 +531,9 @@ impl FlightComputer for CAbiFlightComputer {
                 _ => {}
             },
             Uplink::Setpoint(WireSetpoint::FullState(fs)) => {
-                let mm = |v: [i16; 3]| Vec3::new(f32::from(v[0]), f32::from(v[1]), f32::from(v[2])) * 1e-3;
+                let mm = |v: [i16; 3]| {
+                    Vec3::new(f32::from(v[0]), f32::from(v[1]), f32::from(v[2])) * 1e-3
+                };
                 c.stream(
                     full_state_setpoint(
                         mm(fs.pos_mm),

@@ -7,7 +7,9 @@ use std::sync::Mutex;
 
 use swarmdeck_sim::FlightComputer;
 use swarmdeck_sim::c_abi::{CAbiFlightComputer, UnitMistake};
-use swarmdeck_sim::scenario::{FlightComputerFactory, ScenarioConfig, ScenarioName, ScenarioReport, run};
+use swarmdeck_sim::scenario::{
+    FlightComputerFactory, ScenarioConfig, ScenarioName, ScenarioReport, run,
+};
 
 /// The stock ABI has one app per process: these tests take turns.
 static SERIAL: Mutex<()> = Mutex::new(());
@@ -64,24 +66,35 @@ fn mistaken_gyro(drone: usize) -> Option<Box<dyn FlightComputer>> {
 
 #[test]
 fn hover_and_step_through_the_c_abi_match_the_native_flight() {
-    let _turn = SERIAL.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    let _turn = SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     for name in [ScenarioName::Hover, ScenarioName::Step] {
         let native = fly(name, None);
         let cabi = fly(name, Some(FlightComputerFactory::C_ABI));
-        assert!(!native.crashed, "{name:?} native: {:?}", native.crash_reason);
+        assert!(
+            !native.crashed,
+            "{name:?} native: {:?}",
+            native.crash_reason
+        );
         assert!(!cabi.crashed, "{name:?} C ABI: {:?}", cabi.crash_reason);
         let d = deviation(&native, &cabi);
         eprintln!(
             "{name:?}: max |Δp| {d:.4} m, RMSE native {:.4} m, C ABI {:.4} m",
             native.rmse_m, cabi.rmse_m
         );
-        assert!(d < TOLERANCE_M, "{name:?}: the C-ABI flight is {d:.3} m off the native one");
+        assert!(
+            d < TOLERANCE_M,
+            "{name:?}: the C-ABI flight is {d:.3} m off the native one"
+        );
     }
 }
 
 #[test]
 fn a_gyro_in_rad_per_s_makes_the_comparison_fail() {
-    let _turn = SERIAL.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    let _turn = SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     let native = fly(ScenarioName::Hover, None);
     let wrong = fly(
         ScenarioName::Hover,
@@ -91,7 +104,10 @@ fn a_gyro_in_rad_per_s_makes_the_comparison_fail() {
         }),
     );
     let d = deviation(&native, &wrong);
-    eprintln!("gyro in rad/s: max |Δp| {d:.3} m, crashed {}", wrong.crashed);
+    eprintln!(
+        "gyro in rad/s: max |Δp| {d:.3} m, crashed {}",
+        wrong.crashed
+    );
     assert!(
         wrong.crashed || d > TOLERANCE_M,
         "a gyro 57× too small went unnoticed ({d:.4} m)"
@@ -100,7 +116,9 @@ fn a_gyro_in_rad_per_s_makes_the_comparison_fail() {
 
 #[test]
 fn only_one_c_abi_drone_per_process() {
-    let _turn = SERIAL.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    let _turn = SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     let first = CAbiFlightComputer::new(UnitMistake::None).expect("the first one");
     assert!(CAbiFlightComputer::new(UnitMistake::None).is_none());
     drop(first);

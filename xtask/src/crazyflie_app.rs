@@ -206,10 +206,12 @@ pub fn footprint(data: &[u8], roots: &[&str]) -> Result<Footprint> {
             wanted.extend(members[first].undefined.iter().cloned());
         }
     }
-    Ok(taken.iter().fold(Footprint::default(), |acc, &i| Footprint {
-        flash: acc.flash + members[i].footprint.flash,
-        ram: acc.ram + members[i].footprint.ram,
-    }))
+    Ok(taken
+        .iter()
+        .fold(Footprint::default(), |acc, &i| Footprint {
+            flash: acc.flash + members[i].footprint.flash,
+            ram: acc.ram + members[i].footprint.ram,
+        }))
 }
 
 /// Installs Debian's `gcc-arm-none-eabi` when `arm-none-eabi-gcc` is missing.
@@ -284,7 +286,10 @@ fn build_firmware(lib: &Path, firmware: &Path) -> Result<()> {
     // it, so an empty one stands in.
     let conf = target_dir().join("crazyflie-app/layout-include");
     std::fs::create_dir_all(&conf)?;
-    std::fs::write(conf.join("autoconf.h"), "/* empty: see crazyflie_app.rs */\n")?;
+    std::fs::write(
+        conf.join("autoconf.h"),
+        "/* empty: see crazyflie_app.rs */\n",
+    )?;
     run_status(
         Command::new("arm-none-eabi-gcc")
             .args([

@@ -378,7 +378,10 @@ mod tests {
         assert_eq!(offset_of!(Setpoint, velocity_body), 120);
         // Short enums: the seven modes are bytes right after the bool.
         assert_eq!(offset_of!(Setpoint, mode), 121);
-        assert_eq!(offset_of!(Setpoint, mode) + offset_of!(SetpointMode, yaw), 126);
+        assert_eq!(
+            offset_of!(Setpoint, mode) + offset_of!(SetpointMode, yaw),
+            126
+        );
         assert_eq!(size_of::<Setpoint>(), 128);
     }
 

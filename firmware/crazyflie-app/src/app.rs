@@ -348,7 +348,9 @@ impl App {
             && m.pitch == MODE_DISABLE
             && m.yaw == MODE_DISABLE
             && m.quat == MODE_DISABLE;
-        if all_off && !(sp.thrust > 0.0) {
+        // (A NaN thrust counts as none.)
+        let no_thrust = sp.thrust.is_nan() || sp.thrust <= 0.0;
+        if all_off && no_thrust {
             // The null setpoint: the high-level commander stopped (or ended its landing), a
             // stop packet, the supervisor's lock, or no permission to fly: motors off.
             let state = self.fw.state();
@@ -449,7 +451,8 @@ impl App {
         let descending = velocity.z < DESCENT_RATE_M_S;
         let state = self.fw.state();
         match self.phase {
-            Phase::Landing if !(velocity.z > -DESCENT_RATE_M_S) => return,
+            // Still going down (or NaN): our landing goes on.
+            Phase::Landing if velocity.z.is_nan() || velocity.z <= -DESCENT_RATE_M_S => return,
             Phase::Follow
                 if low
                     && descending
@@ -471,5 +474,96 @@ impl App {
             acceleration_m_s2: acceleration,
             yaw,
         }));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::abi::{Axis3f, PoseMeasurement, Quaternion};
+
+    fn at_rest() -> SensorData {
+        SensorData {
+            acc: Axis3f {
+                x: 0.0,
+                y: 0.0,
+                z: 1.0,
+            },
+            ..SensorData::default()
+        }
+    }
+
+    fn hover_setpoint(z: f32, vz: f32) -> Setpoint {
+        let mut sp = Setpoint::default();
+        (sp.mode.x, sp.mode.y, sp.mode.z, sp.mode.yaw) = (MODE_ABS, MODE_ABS, MODE_ABS, MODE_ABS);
+        sp.position.z = z;
+        sp.velocity.z = vz;
+        sp
+    }
+
+    /// Runs `steps` 1 kHz steps with a pose at the origin every 4 ms.
+    fn run(app: &mut App, sp: &Setpoint, from: u32, steps: u32) -> (Control, u32) {
+        let mut state = State::default();
+        let mut out = Control::default();
+        for step in from..from + steps {
+            let pose = step.is_multiple_of(4).then(|| {
+                Measurement::pose(&PoseMeasurement {
+                    pos: [0.0, 0.0, 0.0],
+                    quat: Quaternion {
+                        w: 1.0,
+                        ..Quaternion::default()
+                    },
+                    ..PoseMeasurement::default()
+                })
+            });
+            let mut pose = pose.into_iter();
+            app.estimator_step(&mut state, step, || pose.next());
+            out = app.controller_step(sp, &at_rest(), &state, step);
+        }
+        (out, from + steps)
+    }
+
+    #[test]
+    fn a_position_setpoint_spins_the_motors_and_the_null_setpoint_stops_them() {
+        let mut app = App::new(0.12);
+        let (out, step) = run(&mut app, &Setpoint::default(), 1, 100);
+        assert_eq!(out.floats(), [0.0; 4]);
+        assert_eq!(app.firmware().state(), FlightState::Idle);
+        let (out, step) = run(&mut app, &hover_setpoint(0.5, 0.3), step, 100);
+        assert_eq!(out.control_mode, crate::abi::CONTROL_MODE_FORCE);
+        assert!(out.floats().iter().all(|&f| f > 0.1 && f <= 1.0), "{out:?}");
+        assert_eq!(app.firmware().state(), FlightState::Flying);
+        assert_eq!(app.report().state, FlightState::TakingOff as u8, "climbing");
+        let (out, _) = run(&mut app, &Setpoint::default(), step, 20);
+        assert_eq!(out.floats(), [0.0; 4]);
+        assert_eq!(app.firmware().state(), FlightState::Idle);
+        // The commander's stop is not reported as our emergency stop.
+        assert_ne!(
+            app.report().last_event,
+            event_code(&EventKind::EmergencyStop)
+        );
+    }
+
+    #[test]
+    fn a_low_descending_setpoint_starts_our_landing() {
+        let mut app = App::new(0.12);
+        let (_, step) = run(&mut app, &hover_setpoint(0.5, 0.0), 1, 200);
+        assert_eq!(app.firmware().state(), FlightState::Flying);
+        let (_, step) = run(&mut app, &hover_setpoint(0.3, -0.3), step, 20);
+        assert_eq!(app.firmware().state(), FlightState::Flying, "not low yet");
+        let (_, _) = run(&mut app, &hover_setpoint(0.1, -0.3), step, 20);
+        assert_eq!(app.firmware().state(), FlightState::Landing);
+    }
+
+    #[test]
+    fn altitude_hold_setpoints_are_refused_and_counted() {
+        let mut app = App::new(0.12);
+        let mut sp = Setpoint::default();
+        sp.mode.z = MODE_VELOCITY;
+        sp.mode.roll = MODE_ABS;
+        sp.mode.pitch = MODE_ABS;
+        run(&mut app, &sp, 1, 100);
+        assert_eq!(app.firmware().state(), FlightState::Idle);
+        assert!(app.report().refused >= 9, "{:?}", app.report());
     }
 }

@@ -154,10 +154,11 @@ fn publish_report(r: &Report) {
     for (slot, v) in swarmdeckLog.floats.iter().zip(f) {
         slot.store(v.to_bits(), Ordering::Relaxed);
     }
-    for (slot, v) in swarmdeckLog
-        .halves
-        .iter()
-        .zip([r.pose_age_ticks, r.collisions, r.landings, r.refused])
+    for (slot, v) in
+        swarmdeckLog
+            .halves
+            .iter()
+            .zip([r.pose_age_ticks, r.collisions, r.landings, r.refused])
     {
         slot.store(v, Ordering::Relaxed);
     }
@@ -380,8 +381,14 @@ pub fn log_snapshot() -> ([f32; 18], [u16; 4], [u8; 2]) {
             .floats
             .each_ref()
             .map(|a| f32::from_bits(a.load(Ordering::Relaxed))),
-        swarmdeckLog.halves.each_ref().map(|a| a.load(Ordering::Relaxed)),
-        swarmdeckLog.bytes.each_ref().map(|a| a.load(Ordering::Relaxed)),
+        swarmdeckLog
+            .halves
+            .each_ref()
+            .map(|a| a.load(Ordering::Relaxed)),
+        swarmdeckLog
+            .bytes
+            .each_ref()
+            .map(|a| a.load(Ordering::Relaxed)),
     )
 }
 
@@ -401,4 +408,50 @@ pub fn host_param_read(index: usize) -> Option<f32> {
     swarmdeckParam
         .get(index)
         .map(|a| f32::from_bits(a.load(Ordering::Relaxed)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::abi::{Control, SensorData, Setpoint, State};
+
+    #[test]
+    fn parameter_writes_apply_on_the_next_setpoint_step_and_bad_ones_are_put_back() {
+        let _turn = host::host_lock();
+        controllerOutOfTreeInit();
+        assert!(controllerOutOfTreeTest());
+        let kp = swarmdeck_firmware::Params::index_of("pos.kpXY").unwrap();
+        let before = host_param_read(kp).unwrap();
+        assert_eq!(before, swarmdeck_firmware::Params::full().pos_kp_xy);
+        let (sp, sensors, state) = (Setpoint::default(), SensorData::default(), State::default());
+        let mut control = Control::default();
+        host_param_write(kp, 2.5);
+        controllerOutOfTree(
+            Some(&mut control),
+            Some(&sp),
+            Some(&sensors),
+            Some(&state),
+            10,
+        );
+        let now = with_app(false, false, |a| a.firmware().params().pos_kp_xy).unwrap();
+        assert_eq!(now, 2.5);
+        host_param_write(kp, 1e9);
+        controllerOutOfTree(
+            Some(&mut control),
+            Some(&sp),
+            Some(&sensors),
+            Some(&state),
+            20,
+        );
+        assert_eq!(
+            host_param_read(kp),
+            Some(2.5),
+            "an out-of-range value is put back"
+        );
+        // NULL pointers are not dereferenced.
+        controllerOutOfTree(None, Some(&sp), None, None, 30);
+        controllerOutOfTree(Some(&mut control), None, None, None, 40);
+        assert_eq!(control.floats(), [0.0; 4]);
+        estimatorOutOfTree(None, 41);
+    }
 }

@@ -87,7 +87,10 @@ mod tests {
             .chain(bytes.iter().map(|n| ("uint8_t", *n)))
             .collect();
         assert_eq!(fields, expected);
-        assert_eq!(core::mem::size_of::<crate::ffi::LogBlock>(), (18 * 4 + 4 * 2 + 2_usize).next_multiple_of(4));
+        assert_eq!(
+            core::mem::size_of::<crate::ffi::LogBlock>(),
+            (18 * 4 + 4 * 2 + 2_usize).next_multiple_of(4)
+        );
         // The names the simulated drone serves (firmware/src/crtp/log.rs) are all here.
         for name in [
             "fex", "fey", "fez", "spx", "spy", "spz", "pdx", "pdy", "pdz", "state", "m1", "m2",

@@ -153,7 +153,11 @@ pub fn control_from_motor_thrust(motor_thrust_n: [f32; 4], thrust_max_n: f32) ->
     };
     Control::force(motor_thrust_n.map(|t| {
         let f = t * inv;
-        if f.is_finite() { f.clamp(0.0, 1.0) } else { 0.0 }
+        if f.is_finite() {
+            f.clamp(0.0, 1.0)
+        } else {
+            0.0
+        }
     }))
 }
 
@@ -243,10 +247,7 @@ mod tests {
     fn motor_thrust_becomes_a_clamped_fraction() {
         let c = control_from_motor_thrust([0.06, 0.12, 0.2, f32::NAN], 0.12);
         assert_eq!(c.floats(), [0.5, 1.0, 1.0, 0.0]);
-        assert_eq!(
-            control_from_motor_thrust([0.1; 4], 0.0).floats(),
-            [0.0; 4]
-        );
+        assert_eq!(control_from_motor_thrust([0.1; 4], 0.0).floats(), [0.0; 4]);
     }
 
     #[test]

@@ -914,9 +914,7 @@ fn collision_hard(run: &mut Run) {
     run.command_all(|_, _| Command::StopStreaming);
     // 7: 1.6 s after each drone's last reaction ended (re-arm after 1.5 s).
     run.wait_until(4.0, |r| {
-        (0..r.drones()).all(|i| {
-            r.world.flight_state(i) == Some(FlightState::Flying)
-        })
+        (0..r.drones()).all(|i| r.world.flight_state(i) == Some(FlightState::Flying))
     });
     let now = run.t();
     for i in 0..run.drones() {
@@ -1015,9 +1013,7 @@ fn swarm(run: &mut Run) {
     run.advance(
         LAND_TIMEOUT_S,
         |_, i, _| (i != LANDER).then(|| Command::Setpoint(target(i, 1.0))),
-        |r| {
-            r.world.flight_state(LANDER) == Some(FlightState::Landed)
-        },
+        |r| r.world.flight_state(LANDER) == Some(FlightState::Landed),
     );
     // The lander must be down, every other drone flying.
     let t = run.t();
