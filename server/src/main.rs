@@ -99,6 +99,11 @@ struct ScenarioArgs {
     /// Controller preset: the paper's law as published, or with this project's fixes.
     #[arg(long, value_enum, default_value_t = ControllerArg::Full)]
     controller: ControllerArg,
+    /// What flies drone 0: the simulator's own firmware build, or the Crazyflie app through the
+    /// C ABI of the stock firmware's app layer, called as the stock stabilizer loop calls it
+    /// (docs/crazyflie-app.md; the other drones fly on their own firmware).
+    #[arg(long, value_enum, default_value_t = FlightComputerArg::Native)]
+    flight_computer: FlightComputerArg,
     /// Print the report as one JSON object on stdout (no plot unless --plot is given).
     #[arg(long)]
     json: bool,
@@ -124,9 +129,23 @@ impl ScenarioArgs {
             mocap_tilt_deg,
             controller: self.controller.into(),
             world,
+            flight_computer: match self.flight_computer {
+                FlightComputerArg::Native => None,
+                FlightComputerArg::CAbi => {
+                    Some(swarmdeck_sim::scenario::FlightComputerFactory::C_ABI)
+                }
+            },
             ..ScenarioConfig::default()
         })
     }
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum FlightComputerArg {
+    /// The simulator's own firmware build.
+    Native,
+    /// The Crazyflie app (firmware/crazyflie-app) through the stock firmware's C ABI.
+    CAbi,
 }
 
 #[derive(Debug, clap::Args)]

@@ -357,7 +357,8 @@ impl CAbiFlightComputer {
 
     /// The app's `swarmdeck` log group as a ground station would read it: 18 floats (`fex`
     /// …), 4 counters, state and last event.
-    pub fn log(&self) -> ([f32; 18], [u16; 4], [u8; 2]) {
+    /// The values stay after the flight computer is dropped (they are the app's statics).
+    pub fn log() -> ([f32; 18], [u16; 4], [u8; 2]) {
         ffi::log_snapshot()
     }
 

@@ -5,11 +5,14 @@
 
 use std::sync::Mutex;
 
-use swarmdeck_sim::FlightComputer;
+use swarmdeck_firmware::FlightState;
+use swarmdeck_protocol::Uplink;
+use swarmdeck_protocol::high_level::{HighLevel, TakeoffLand};
 use swarmdeck_sim::c_abi::{CAbiFlightComputer, UnitMistake};
 use swarmdeck_sim::scenario::{
     FlightComputerFactory, ScenarioConfig, ScenarioName, ScenarioReport, run,
 };
+use swarmdeck_sim::{DroneSpawn, FlightComputer, World, WorldConfig};
 
 /// The stock ABI has one app per process: these tests take turns.
 static SERIAL: Mutex<()> = Mutex::new(());
@@ -72,6 +75,15 @@ fn hover_and_step_through_the_c_abi_match_the_native_flight() {
     for name in [ScenarioName::Hover, ScenarioName::Step] {
         let native = fly(name, None);
         let cabi = fly(name, Some(FlightComputerFactory::C_ABI));
+        // The app's log group after the flight: counters (collisions, landings, refused) and
+        // state.
+        let (_, counters, bytes) = CAbiFlightComputer::log();
+        eprintln!(
+            "{name:?}: app log counters {counters:?}, state {}",
+            bytes[0]
+        );
+        assert_eq!(bytes[0], 4, "{name:?}: the app reports landed");
+        assert_eq!(counters[1], 0, "{name:?}: no collision detected");
         assert!(
             !native.crashed,
             "{name:?} native: {:?}",
@@ -111,6 +123,50 @@ fn a_gyro_in_rad_per_s_makes_the_comparison_fail() {
     assert!(
         wrong.crashed || d > TOLERANCE_M,
         "a gyro 57× too small went unnoticed ({d:.4} m)"
+    );
+}
+
+/// A slow high-level land (6 s from 0.6 m): our force-felt landing stops the motors before the
+/// stock trajectory ends, and the app tells the high-level commander to stop.
+#[test]
+fn a_slow_stock_land_ends_in_our_force_felt_landing() {
+    let _turn = SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let spawns = [DroneSpawn::on_ground(0.0, 0.0)];
+    let mut w = World::new(WorldConfig::default(), &spawns).expect("world");
+    let fc = CAbiFlightComputer::new(UnitMistake::None).expect("the only one");
+    w.set_flight_computer(0, Some(Box::new(fc)))
+        .expect("drone 0");
+    let hl = |h: HighLevel| {
+        let (bytes, len) = Uplink::HighLevel(h).encode().to_bytes();
+        bytes[..len].to_vec()
+    };
+    let tl = |height_m, duration_s| TakeoffLand {
+        group_mask: 0,
+        height_m,
+        yaw_rad: 0.0,
+        use_current_yaw: true,
+        duration_s,
+    };
+    w.run_for(0.5);
+    w.crtp_receive(0, &hl(HighLevel::Takeoff(tl(0.6, 2.0))))
+        .expect("take-off packet");
+    w.run_for(5.0);
+    assert_eq!(w.flight_state(0), Some(FlightState::Flying));
+    let z = w.ground_truth(0).expect("drone 0").position_m.z;
+    assert!((z - 0.6).abs() < 0.05, "hovering at {z:.3} m");
+    w.crtp_receive(0, &hl(HighLevel::Land(tl(0.0, 6.0))))
+        .expect("land packet");
+    // Before the stock trajectory ends (6 s), our detector has felt the ground.
+    w.run_for(5.5);
+    let (_, counters, bytes) = CAbiFlightComputer::log();
+    assert_eq!(counters[2], 1, "one landing detected by force");
+    assert_eq!(bytes[0], FlightState::Landed as u8);
+    let truth = w.ground_truth(0).expect("drone 0");
+    assert!(
+        truth.floor_contact && truth.motor_pwm == [0; 4],
+        "{truth:?}"
     );
 }
 
