@@ -248,10 +248,11 @@ fn write_app_folder(dir: &Path, lib: &Path, firmware: &Path) -> Result<()> {
              include $(CRAZYFLIE_BASE)/tools/make/oot.mk\n"
         ),
     )?;
-    // The app layer on, and the out-of-tree controller and estimator as the defaults.
+    // The app layer on, and the out-of-tree controller and estimator as the defaults. The app
+    // task builds our 2.2 KB app on its stack (ffi.rs): 1000 words (4000 bytes) leave room.
     std::fs::write(
         dir.join("app-config"),
-        "CONFIG_APP_ENABLE=y\nCONFIG_APP_PRIORITY=1\nCONFIG_APP_STACKSIZE=350\n\
+        "CONFIG_APP_ENABLE=y\nCONFIG_APP_PRIORITY=1\nCONFIG_APP_STACKSIZE=1000\n\
          CONFIG_CONTROLLER_OOT=y\nCONFIG_ESTIMATOR_OOT=y\n",
     )?;
     // Our log/param C file compiled by the firmware's Kbuild; the Rust archive copied in as an
@@ -336,4 +337,21 @@ fn build_firmware(lib: &Path, firmware: &Path) -> Result<()> {
         bin.display()
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn footprint_refuses_what_is_not_an_archive() {
+        assert!(footprint(b"not an archive", REQUIRED_SYMBOLS).is_err());
+    }
+
+    #[test]
+    fn the_budget_fits_what_the_stock_build_leaves() {
+        // BENCHMARKS.md: the stock 2026.08 cf2 build leaves 725,484 bytes of flash and 37,888
+        // of main SRAM.
+        assert!(FLASH_BUDGET_BYTES < 725_484 && RAM_BUDGET_BYTES < 37_888);
+    }
 }

@@ -44,31 +44,59 @@ static APP: Global = Global {
     app: UnsafeCell::new(MaybeUninit::uninit()),
 };
 
-/// Runs `f` on the app (creating it first when `create` is set and there is none, or always
-/// when `reset`); `None` when another call holds it or there is no app.
-fn with_app<R>(create: bool, reset: bool, f: impl FnOnce(&mut App) -> R) -> Option<R> {
+/// Runs `f` on the app; `None` when another call holds it or there is no app yet.
+fn with_app<R>(f: impl FnOnce(&mut App) -> R) -> Option<R> {
     if APP.busy.swap(true, Ordering::Acquire) {
         return None;
     }
-    // SAFETY: `busy` is ours until the store below, so this is the only reference.
-    let slot = unsafe { &mut *APP.app.get() };
-    if reset || (create && !APP.ready.load(Ordering::Relaxed)) {
-        slot.write(App::new(thrust_max_n()));
-        APP.ready.store(true, Ordering::Relaxed);
-        publish_params(slot_app(slot));
-    }
-    let r = APP
-        .ready
-        .load(Ordering::Relaxed)
-        // SAFETY: `ready` is only set after the slot was written.
-        .then(|| f(unsafe { slot.assume_init_mut() }));
+    let r = APP.ready.load(Ordering::Relaxed).then(|| {
+        // SAFETY: `busy` is ours until the store below, so this is the only reference, and
+        // `ready` is only set once the slot was written.
+        f(unsafe { (*APP.app.get()).assume_init_mut() })
+    });
     APP.busy.store(false, Ordering::Release);
     r
 }
 
-fn slot_app(slot: &mut MaybeUninit<App>) -> &mut App {
-    // SAFETY: only called right after `write`.
-    unsafe { slot.assume_init_mut() }
+/// Writes a fresh app into the static (always when `reset`, else only if there is none).
+/// `App` is 2.2 KB and is built on the caller's stack before it is moved in: on the drone this
+/// runs in the app task, whose stack we size for it (`CONFIG_APP_STACKSIZE`, see
+/// `docs/crazyflie-app.md`), never in the system or stabilizer task.
+fn build(reset: bool) {
+    if APP.busy.swap(true, Ordering::Acquire) {
+        return;
+    }
+    if reset || !APP.ready.load(Ordering::Relaxed) {
+        // SAFETY: `busy` is ours, so this is the only reference to the slot.
+        let slot = unsafe { &mut *APP.app.get() };
+        publish_params(slot.write(App::new(thrust_max_n())));
+        APP.ready.store(true, Ordering::Relaxed);
+    }
+    APP.busy.store(false, Ordering::Release);
+}
+
+/// An app is wanted: 1 one if there is none, 2 a fresh one.
+static REQUEST: core::sync::atomic::AtomicU8 = core::sync::atomic::AtomicU8::new(0);
+
+/// Asks for an app (`reset`: a fresh one). On the host it is built at once; on the drone the
+/// app task builds it within 20 ms (meanwhile the controller gives zero motor force).
+fn request(reset: bool) {
+    #[cfg(target_os = "none")]
+    REQUEST.fetch_max(if reset { 2 } else { 1 }, Ordering::AcqRel);
+    #[cfg(not(target_os = "none"))]
+    {
+        let _ = &REQUEST;
+        build(reset);
+    }
+}
+
+/// Builds the app if one was asked for (the app task's turn).
+#[cfg_attr(not(target_os = "none"), allow(dead_code))]
+fn serve_request() {
+    match REQUEST.swap(0, Ordering::AcqRel) {
+        0 => {}
+        r => build(r == 2),
+    }
 }
 
 /// The values behind the `swarmdeck` log group (layout mirrored by `struct swarmdeckLogBlock`
@@ -219,13 +247,14 @@ fn stop_high_level_commander() {
 /// `void controllerOutOfTreeInit(void)`: a fresh controller (and estimator: they are one).
 #[unsafe(no_mangle)]
 pub extern "C" fn controllerOutOfTreeInit() {
-    let _ = with_app(true, true, |_| ());
+    request(true);
 }
 
-/// `bool controllerOutOfTreeTest(void)`: whether the app exists.
+/// `bool controllerOutOfTreeTest(void)`: on the host, whether the app exists; on the drone
+/// always true (the app task builds it after the system's self-tests).
 #[unsafe(no_mangle)]
 pub extern "C" fn controllerOutOfTreeTest() -> bool {
-    with_app(true, false, |_| ()).is_some()
+    cfg!(target_os = "none") || APP.ready.load(Ordering::Acquire)
 }
 
 /// `void controllerOutOfTree(control_t*, const setpoint_t*, const sensorData_t*, const
@@ -243,7 +272,7 @@ pub extern "C" fn controllerOutOfTree(
         *control = Control::force([0.0; 4]);
         return;
     };
-    let out = with_app(false, false, |app| {
+    let out = with_app(|app| {
         if step.is_multiple_of(crate::app::STEPS_PER_SETPOINT) {
             apply_params(app);
         }
@@ -263,13 +292,13 @@ pub extern "C" fn controllerOutOfTree(
 /// `void estimatorOutOfTreeInit(void)`.
 #[unsafe(no_mangle)]
 pub extern "C" fn estimatorOutOfTreeInit() {
-    let _ = with_app(true, false, |_| ());
+    request(false);
 }
 
-/// `bool estimatorOutOfTreeTest(void)`.
+/// `bool estimatorOutOfTreeTest(void)`: as [`controllerOutOfTreeTest`].
 #[unsafe(no_mangle)]
 pub extern "C" fn estimatorOutOfTreeTest() -> bool {
-    with_app(true, false, |_| ()).is_some()
+    controllerOutOfTreeTest()
 }
 
 /// `void estimatorOutOfTree(state_t*, stabilizerStep_t)`, called by the stock loop at 1 kHz
@@ -277,16 +306,18 @@ pub extern "C" fn estimatorOutOfTreeTest() -> bool {
 #[unsafe(no_mangle)]
 pub extern "C" fn estimatorOutOfTree(state: Option<&mut State>, step: u32) {
     let Some(state) = state else { return };
-    let _ = with_app(false, false, |app| app.estimator_step(state, step, dequeue));
+    let _ = with_app(|app| app.estimator_step(state, step, dequeue));
 }
 
-/// `void appMain(void)`: the app task. On the drone it prints the firmware's events to the
-/// console every 20 ms and never returns; elsewhere it returns at once.
+/// `void appMain(void)`: the app task. On the drone it builds the app when asked and prints
+/// the firmware's events to the console, every 20 ms, and never returns; elsewhere it returns
+/// at once.
 #[unsafe(no_mangle)]
 pub extern "C" fn appMain() {
     #[cfg(target_os = "none")]
     loop {
-        while let Some(Some(e)) = with_app(false, false, |app| app.take_event()) {
+        serve_request();
+        while let Some(Some(e)) = with_app(|app| app.take_event()) {
             console_line(e.name());
         }
         // SAFETY: FreeRTOS delay from the app task (1 tick = 1 ms on the Crazyflie).
@@ -309,9 +340,9 @@ fn console_line(name: &str) {
 #[cfg(target_os = "none")]
 #[panic_handler]
 fn panic(_: &core::panic::PanicInfo) -> ! {
-    // The flight code does not panic on input (its tests say so); should it, the stabilizer task
-    // stops here, and the stock rate supervisor asserts (motors off) within 2 s. The motors get
-    // no force from us meanwhile only if the loop no longer calls: so stop them first.
+    // The flight code does not panic on input (its tests say so). Should it panic anyway, the
+    // motors are stopped here, and the stabilizer task stays in this loop: the stock rate
+    // supervisor then asserts within 2 s ("stabilizerTask is blocking"), which stops the system.
     unsafe extern "C" {
         fn motorsStop();
     }
@@ -433,7 +464,7 @@ mod tests {
             Some(&state),
             10,
         );
-        let now = with_app(false, false, |a| a.firmware().params().pos_kp_xy).unwrap();
+        let now = with_app(|a| a.firmware().params().pos_kp_xy).unwrap();
         assert_eq!(now, 2.5);
         host_param_write(kp, 1e9);
         controllerOutOfTree(
