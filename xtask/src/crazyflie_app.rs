@@ -41,6 +41,9 @@ pub const FLASH_BUDGET_BYTES: u64 = 160 * 1024;
 /// RAM the app may take [bytes] (BENCHMARKS.md: what the stock build leaves of the 128 KB main
 /// SRAM and 64 KB CCM, with a margin).
 pub const RAM_BUDGET_BYTES: u64 = 8 * 1024;
+// BENCHMARKS.md: the stock 2026.08 cf2 build leaves 725,484 bytes of flash and 37,888 of main
+// SRAM; the budget must fit in that.
+const _: () = assert!(FLASH_BUDGET_BYTES < 725_484 && RAM_BUDGET_BYTES < 37_888);
 
 /// Flash and RAM of what a linker would take from the archive.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -346,12 +349,5 @@ mod tests {
     #[test]
     fn footprint_refuses_what_is_not_an_archive() {
         assert!(footprint(b"not an archive", REQUIRED_SYMBOLS).is_err());
-    }
-
-    #[test]
-    fn the_budget_fits_what_the_stock_build_leaves() {
-        // BENCHMARKS.md: the stock 2026.08 cf2 build leaves 725,484 bytes of flash and 37,888
-        // of main SRAM.
-        assert!(FLASH_BUDGET_BYTES < 725_484 && RAM_BUDGET_BYTES < 37_888);
     }
 }
