@@ -718,6 +718,22 @@ mod tests {
         assert_eq!(args.config().unwrap(), defaults);
     }
 
+    #[test]
+    fn the_c_abi_flight_computer_is_chosen_on_the_command_line() {
+        let Some(Command::Scenario(args)) =
+            parse(&["scenario", "step", "--flight-computer", "c-abi"])
+                .unwrap()
+                .command
+        else {
+            panic!("not a scenario command");
+        };
+        assert_eq!(
+            args.config().unwrap().flight_computer,
+            Some(swarmdeck_sim::scenario::FlightComputerFactory::C_ABI)
+        );
+        assert!(parse(&["scenario", "step", "--flight-computer", "pil"]).is_err());
+    }
+
     fn example_world(name: &str) -> String {
         format!("{}/../examples/worlds/{name}", env!("CARGO_MANIFEST_DIR"))
     }
