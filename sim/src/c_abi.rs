@@ -622,3 +622,57 @@ impl FlightComputer for CAbiFlightComputer {
         MotorOutput { pwm }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_planner_polynomial_starts_and_ends_at_rest() {
+        let tr = Trajectory {
+            from_m: Vec3::ZERO,
+            to_m: Vec3::new(0.0, 0.0, 1.0),
+            from_yaw_rad: 0.0,
+            to_yaw_rad: 1.0,
+            t0_s: 10.0,
+            duration_s: 2.0,
+        };
+        let (p0, v0, a0, y0) = tr.eval(10.0);
+        let (p1, v1, a1, y1) = tr.eval(12.0);
+        let (pm, vm, _, _) = tr.eval(11.0);
+        assert_eq!((p0, v0, a0, y0), (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO, 0.0));
+        assert!((p1.z - 1.0).abs() < 1e-6 && v1.norm() < 1e-6 && a1.norm() < 1e-5);
+        assert!((y1 - 1.0).abs() < 1e-6);
+        // Symmetric: half way at half time, at the peak speed 35/16 · distance / duration.
+        assert!((pm.z - 0.5).abs() < 1e-6);
+        assert!((vm.z - 35.0 / 32.0).abs() < 1e-5, "{vm:?}");
+        assert!(!tr.finished(11.9) && tr.finished(12.0));
+    }
+
+    #[test]
+    fn the_power_distribution_inverts_the_stock_thrust_polynomial() {
+        let mut fc = CAbiFlightComputer {
+            step: 1,
+            setpoint: Setpoint::default(),
+            sensors: SensorData::default(),
+            state: State::default(),
+            control: Control::force([0.0, 0.5, 1.0, 0.05]),
+            commander: StockCommander::new(),
+            supply_v: 3.8,
+            mistake: UnitMistake::None,
+            battery_v: 3.8,
+        };
+        let pwm = fc.motor_pwm();
+        assert_eq!(pwm[0], 0, "no force, no PWM");
+        assert_eq!(pwm[3], 0, "below THRUST_MIN: off");
+        let [c0, c1, c2, c3] = VMOTOR2THRUST;
+        for (i, want) in [(1, 0.5 * THRUST_MAX_N), (2, THRUST_MAX_N)] {
+            let v = f32::from(pwm[i]) / 65535.0 * 3.8;
+            let thrust = c0 + v * (c1 + v * (c2 + v * c3));
+            assert!(
+                (thrust - want).abs() < 2e-4,
+                "motor {i}: {thrust} N for {want} N"
+            );
+        }
+    }
+}
