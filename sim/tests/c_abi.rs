@@ -102,6 +102,37 @@ fn hover_and_step_through_the_c_abi_match_the_native_flight() {
     }
 }
 
+fn mistaken_accel(drone: usize) -> Option<Box<dyn FlightComputer>> {
+    (drone == 0)
+        .then(|| CAbiFlightComputer::new(UnitMistake::AccelMetresPerSecondSquared))
+        .flatten()
+        .map(|f| Box::new(f) as Box<dyn FlightComputer>)
+}
+
+#[test]
+fn an_accelerometer_in_m_per_s2_makes_the_comparison_fail() {
+    let _turn = SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let native = fly(ScenarioName::Hover, None);
+    let wrong = fly(
+        ScenarioName::Hover,
+        Some(FlightComputerFactory {
+            name: "c-abi-accel-m-s2",
+            make: mistaken_accel,
+        }),
+    );
+    let d = deviation(&native, &wrong);
+    eprintln!(
+        "accelerometer in m/s²: max |Δp| {d:.3} m, crashed {} {:?}",
+        wrong.crashed, wrong.crash_reason
+    );
+    assert!(
+        wrong.crashed || d > TOLERANCE_M,
+        "an accelerometer 9.81× too large went unnoticed ({d:.4} m)"
+    );
+}
+
 #[test]
 fn a_gyro_in_rad_per_s_makes_the_comparison_fail() {
     let _turn = SERIAL
