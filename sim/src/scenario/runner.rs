@@ -237,6 +237,13 @@ impl Run {
             )
         });
         let mut world = World::new(wc, &spawns)?;
+        if let Some(factory) = config.flight_computer {
+            for i in 0..spawns.len() {
+                if let Some(fc) = (factory.make)(i) {
+                    world.set_flight_computer(i, Some(fc))?;
+                }
+            }
+        }
         if radio.is_some() {
             world.set_mocap_link(MocapLink::Crtp);
         }
@@ -409,7 +416,7 @@ impl Run {
     fn check_state(&mut self, state: FlightState) {
         let t = self.t();
         for i in 0..self.drones() {
-            let now = self.world.firmware(i).map(|f| f.state());
+            let now = self.world.flight_state(i);
             // A drone reacting to a collision is flying.
             let flying_alike =
                 state == FlightState::Flying && now == Some(FlightState::CollisionReaction);
@@ -420,7 +427,7 @@ impl Run {
     }
 
     fn all_in(&self, state: FlightState) -> bool {
-        (0..self.drones()).all(|i| self.world.firmware(i).is_some_and(|f| f.state() == state))
+        (0..self.drones()).all(|i| self.world.flight_state(i) == Some(state))
     }
 
     fn sample(&mut self) {
@@ -920,11 +927,7 @@ fn collision_hard(run: &mut Run) {
     run.command_all(|_, _| Command::StopStreaming);
     // 7: 1.6 s after each drone's last reaction ended (re-arm after 1.5 s).
     run.wait_until(4.0, |r| {
-        (0..r.drones()).all(|i| {
-            r.world
-                .firmware(i)
-                .is_some_and(|f| f.state() == FlightState::Flying)
-        })
+        (0..r.drones()).all(|i| r.world.flight_state(i) == Some(FlightState::Flying))
     });
     let now = run.t();
     for i in 0..run.drones() {
@@ -1023,11 +1026,7 @@ fn swarm(run: &mut Run) {
     run.advance(
         LAND_TIMEOUT_S,
         |_, i, _| (i != LANDER).then(|| Command::Setpoint(target(i, 1.0))),
-        |r| {
-            r.world
-                .firmware(LANDER)
-                .is_some_and(|f| f.state() == FlightState::Landed)
-        },
+        |r| r.world.flight_state(LANDER) == Some(FlightState::Landed),
     );
     // The lander must be down, every other drone flying.
     let t = run.t();
@@ -1037,7 +1036,7 @@ fn swarm(run: &mut Run) {
         } else {
             FlightState::Flying
         };
-        let now = run.world.firmware(i).map(|f| f.state());
+        let now = run.world.flight_state(i);
         if now != Some(want) && run.crash.is_none() {
             run.crash = Some((t, i, format!("in state {now:?}, expected {want:?}")));
         }
