@@ -129,12 +129,6 @@ impl ScenarioArgs {
             mocap_tilt_deg,
             controller: self.controller.into(),
             world,
-            flight_computer: match self.flight_computer {
-                FlightComputerArg::Native => None,
-                FlightComputerArg::CAbi => {
-                    Some(swarmdeck_sim::scenario::FlightComputerFactory::C_ABI)
-                }
-            },
             ..ScenarioConfig::default()
         })
     }
@@ -422,7 +416,21 @@ pub(crate) async fn shutdown_signal() {
 
 fn run_scenario(args: &ScenarioArgs) -> Result<()> {
     let config = args.config()?;
-    let report = scenario::run(args.name, &config).context("the scenario's configuration")?;
+    let report = match args.flight_computer {
+        FlightComputerArg::Native => scenario::run(args.name, &config),
+        FlightComputerArg::CAbi => {
+            let mut attached = Ok(());
+            let report = scenario::run_with(args.name, &config, &mut |world| {
+                attached = swarmdeck_sim::c_abi::CAbiFlightComputer::attach(
+                    world,
+                    swarmdeck_sim::c_abi::UnitMistake::None,
+                );
+            });
+            attached.context("attaching the C-ABI flight computer")?;
+            report
+        }
+    }
+    .context("the scenario's configuration")?;
     if args.json {
         let json = serde_json::to_string(&report).context("serialising the report")?;
         let mut stdout = std::io::stdout().lock();
@@ -758,10 +766,7 @@ mod tests {
         else {
             panic!("not a scenario command");
         };
-        assert_eq!(
-            args.config().unwrap().flight_computer,
-            Some(swarmdeck_sim::scenario::FlightComputerFactory::C_ABI)
-        );
+        assert!(matches!(args.flight_computer, FlightComputerArg::CAbi));
         assert!(parse(&["scenario", "step", "--flight-computer", "pil"]).is_err());
     }
 

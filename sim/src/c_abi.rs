@@ -29,7 +29,7 @@ use swarmdeck_crazyflie_app::abi::{
     Measurement, PoseMeasurement, Quaternion, SensorData, Setpoint, State,
 };
 use swarmdeck_crazyflie_app::ffi;
-use swarmdeck_firmware::{Command, FlightState, MotorOutput, TickInput, Vec3, YawSetpoint};
+use swarmdeck_firmware::{Command, Event, FlightState, MotorOutput, TickInput, Vec3, YawSetpoint};
 use swarmdeck_protocol::Uplink;
 use swarmdeck_protocol::commander::MetaCommand;
 use swarmdeck_protocol::commander::Setpoint as WireSetpoint;
@@ -38,6 +38,7 @@ use swarmdeck_protocol::high_level::HighLevel;
 use swarmdeck_protocol::supervisor::SupervisorCommand;
 
 use crate::flight_computer::FlightComputer;
+use crate::{ConfigError, World};
 
 /// The stock firmware's g [m/s²].
 const STOCK_G: f32 = 9.81;
@@ -346,13 +347,17 @@ impl CAbiFlightComputer {
         ok.then_some(fc)
     }
 
-    /// A factory for [`crate::scenario::ScenarioConfig::flight_computer`]: drone 0 flies
-    /// through the C ABI (one per process), the others on their own firmware.
-    pub fn factory(drone: usize) -> Option<Box<dyn FlightComputer>> {
-        (drone == 0)
-            .then(|| Self::new(UnitMistake::None))
-            .flatten()
-            .map(|f| Box::new(f) as Box<dyn FlightComputer>)
+    /// Attaches a C-ABI flight computer (with `mistake` in its glue, [`UnitMistake::None`]
+    /// for the real one) to drone 0 of `world`: the hook of
+    /// [`crate::scenario::run_with`]. The stock ABI has one app per process, so only drone 0
+    /// flies through it; the others keep their own firmware. Refused while another one is
+    /// alive in this process.
+    pub fn attach(world: &mut World, mistake: UnitMistake) -> Result<(), ConfigError> {
+        let fc = Self::new(mistake).ok_or(ConfigError::FlightComputerBusy(
+            "a C-ABI flight computer is already alive in this process (one app per process)",
+        ))?;
+        world.set_flight_computer(0, Some(Box::new(fc)))?;
+        Ok(())
     }
 
     /// The app's `swarmdeck` log group as a ground station would read it: 18 floats (`fex`
@@ -578,6 +583,18 @@ impl FlightComputer for CAbiFlightComputer {
             6 => FlightState::FailsafeDescent,
             7 => FlightState::EmergencyStop,
             _ => FlightState::Idle,
+        })
+    }
+
+    fn reports_events(&self) -> bool {
+        true
+    }
+
+    fn pop_event(&mut self) -> Option<Event> {
+        ffi::host::take_event().map(|kind| Event {
+            // The app's firmware ticks at 500 Hz on every other 1 kHz step.
+            tick: self.step / 2,
+            kind,
         })
     }
 

@@ -36,6 +36,9 @@ pub enum ConfigError {
     /// No drone has this index.
     #[error("no drone with index {0}")]
     NoSuchDrone(usize),
+    /// A flight computer of which a process can hold only one is already alive.
+    #[error("{0}")]
+    FlightComputerBusy(&'static str),
 }
 
 /// Checks `lo <= v <= hi` and finiteness.

@@ -604,13 +604,23 @@ impl Drone {
             pose: fed,
         };
         let fw = self.crtp.firmware_mut();
+        let flown = match self.flight_computer.get_mut() {
+            Some(fc) => {
+                let flown = fc.tick(&input, &out);
+                if fc.reports_events() {
+                    // The drone's events are those of the code that flies it.
+                    while fw.pop_event().is_some() {}
+                    while let Some(e) = fc.pop_event() {
+                        self.events.push((step, e));
+                    }
+                }
+                flown
+            }
+            None => out,
+        };
         while let Some(e) = fw.pop_event() {
             self.events.push((step, e));
         }
-        let flown = match self.flight_computer.get_mut() {
-            Some(fc) => fc.tick(&input, &out),
-            None => out,
-        };
         self.pwm = self.motor_override.unwrap_or(flown.pwm);
         self.last_input = input;
         // The battery is updated at the tick rate (its voltage moves by mV over a tick), for the

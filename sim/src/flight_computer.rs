@@ -8,7 +8,7 @@
 //! each tick so that a runner can compare the two tick by tick. The motors are driven by what the
 //! flight computer returns (unless a motor override is set, which wins over both).
 
-use swarmdeck_firmware::{Command, FlightState, MotorOutput, TickInput};
+use swarmdeck_firmware::{Command, Event, FlightState, MotorOutput, TickInput};
 
 /// A flight computer attached to one simulated drone ([`World::set_flight_computer`](crate::World::set_flight_computer)).
 ///
@@ -35,11 +35,25 @@ pub trait FlightComputer: Send {
     fn flight_state(&self) -> Option<FlightState> {
         None
     }
+
+    /// Whether this flight computer reports its own flight code's events through
+    /// [`pop_event`](Self::pop_event). When it does, the drone's events (what
+    /// [`World::drain_events`](crate::World::drain_events) and every scenario score count) are
+    /// its events, and the reference firmware's are dropped; when it does not (a computer that
+    /// only passes or checks motor output), they are the reference firmware's.
+    fn reports_events(&self) -> bool {
+        false
+    }
+
+    /// The oldest event of its flight code not yet taken, after [`tick`](Self::tick).
+    fn pop_event(&mut self) -> Option<Event> {
+        None
+    }
 }
 
-/// The slot a drone keeps its flight computer in. It is only ever used through `&mut` (the
-/// mutex is never locked; it makes the drone shareable between the world's threads while the
-/// trait asks only for `Send`). `Debug` says only whether one is attached, and a cloned drone
+/// The slot a drone keeps its flight computer in. It is used through `&mut` (no lock is
+/// taken) except by `Debug` and [`Self::flight_state`], which only `try_lock` it; the mutex
+/// makes the drone shareable between the world's threads while the trait asks only for `Send`. `Debug` says only whether one is attached, and a cloned drone
 /// has none (a flight computer is a process or a handle, not state to copy).
 #[derive(Default)]
 pub(crate) struct FlightComputerSlot(std::sync::Mutex<Option<Box<dyn FlightComputer>>>);

@@ -755,6 +755,7 @@ fn field_of(e: &ConfigError) -> &'static str {
         ConfigError::MocapLatency(_) => "mocap.latency_s",
         ConfigError::Value { field, .. } => field,
         ConfigError::NoSuchDrone(_) => "drones",
+        ConfigError::FlightComputerBusy(_) => "flight_computer",
     }
 }
 

@@ -9,10 +9,8 @@ use swarmdeck_firmware::FlightState;
 use swarmdeck_protocol::Uplink;
 use swarmdeck_protocol::high_level::{HighLevel, TakeoffLand};
 use swarmdeck_sim::c_abi::{CAbiFlightComputer, UnitMistake};
-use swarmdeck_sim::scenario::{
-    FlightComputerFactory, ScenarioConfig, ScenarioName, ScenarioReport, run,
-};
-use swarmdeck_sim::{DroneSpawn, FlightComputer, World, WorldConfig};
+use swarmdeck_sim::scenario::{ScenarioConfig, ScenarioName, ScenarioReport, run, run_with};
+use swarmdeck_sim::{DroneSpawn, World, WorldConfig};
 
 /// The stock ABI has one app per process: these tests take turns.
 static SERIAL: Mutex<()> = Mutex::new(());
@@ -27,16 +25,22 @@ static SERIAL: Mutex<()> = Mutex::new(());
 /// seed 1: see the assertion messages; a unit or frame mistake moves the drone by decimetres.
 const TOLERANCE_M: f64 = 0.05;
 
-fn config(factory: Option<FlightComputerFactory>) -> ScenarioConfig {
+fn config() -> ScenarioConfig {
     ScenarioConfig {
         seed: 1,
-        flight_computer: factory,
         ..ScenarioConfig::default()
     }
 }
 
-fn fly(name: ScenarioName, factory: Option<FlightComputerFactory>) -> ScenarioReport {
-    run(name, &config(factory)).expect("scenario runs")
+/// Flies `name` natively (`None`) or with drone 0 through the C ABI, with `mistake` in the glue.
+fn fly(name: ScenarioName, c_abi: Option<UnitMistake>) -> ScenarioReport {
+    match c_abi {
+        None => run(name, &config()),
+        Some(mistake) => run_with(name, &config(), &mut |world| {
+            CAbiFlightComputer::attach(world, mistake).expect("the only C-ABI app of this test");
+        }),
+    }
+    .expect("scenario runs")
 }
 
 /// The trace samples of a run's scored window.
@@ -60,13 +64,6 @@ fn deviation(native: &ScenarioReport, other: &ScenarioReport) -> f64 {
         .fold(0.0, f64::max)
 }
 
-fn mistaken_gyro(drone: usize) -> Option<Box<dyn FlightComputer>> {
-    (drone == 0)
-        .then(|| CAbiFlightComputer::new(UnitMistake::GyroRadPerSecond))
-        .flatten()
-        .map(|f| Box::new(f) as Box<dyn FlightComputer>)
-}
-
 #[test]
 fn hover_and_step_through_the_c_abi_match_the_native_flight() {
     let _turn = SERIAL
@@ -74,7 +71,7 @@ fn hover_and_step_through_the_c_abi_match_the_native_flight() {
         .unwrap_or_else(std::sync::PoisonError::into_inner);
     for name in [ScenarioName::Hover, ScenarioName::Step] {
         let native = fly(name, None);
-        let cabi = fly(name, Some(FlightComputerFactory::C_ABI));
+        let cabi = fly(name, Some(UnitMistake::None));
         // The app's log group after the flight: counters (collisions, landings, refused) and
         // state.
         let (_, counters, bytes) = CAbiFlightComputer::log();
@@ -102,13 +99,6 @@ fn hover_and_step_through_the_c_abi_match_the_native_flight() {
     }
 }
 
-fn mistaken_accel(drone: usize) -> Option<Box<dyn FlightComputer>> {
-    (drone == 0)
-        .then(|| CAbiFlightComputer::new(UnitMistake::AccelMetresPerSecondSquared))
-        .flatten()
-        .map(|f| Box::new(f) as Box<dyn FlightComputer>)
-}
-
 #[test]
 fn an_accelerometer_in_m_per_s2_makes_the_comparison_fail() {
     let _turn = SERIAL
@@ -117,10 +107,7 @@ fn an_accelerometer_in_m_per_s2_makes_the_comparison_fail() {
     let native = fly(ScenarioName::Hover, None);
     let wrong = fly(
         ScenarioName::Hover,
-        Some(FlightComputerFactory {
-            name: "c-abi-accel-m-s2",
-            make: mistaken_accel,
-        }),
+        Some(UnitMistake::AccelMetresPerSecondSquared),
     );
     let d = deviation(&native, &wrong);
     eprintln!(
@@ -139,13 +126,7 @@ fn a_gyro_in_rad_per_s_makes_the_comparison_fail() {
         .lock()
         .unwrap_or_else(std::sync::PoisonError::into_inner);
     let native = fly(ScenarioName::Hover, None);
-    let wrong = fly(
-        ScenarioName::Hover,
-        Some(FlightComputerFactory {
-            name: "c-abi-gyro-rad",
-            make: mistaken_gyro,
-        }),
-    );
+    let wrong = fly(ScenarioName::Hover, Some(UnitMistake::GyroRadPerSecond));
     let d = deviation(&native, &wrong);
     eprintln!(
         "gyro in rad/s: max |Δp| {d:.3} m, crashed {}",

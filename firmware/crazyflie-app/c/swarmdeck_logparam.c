@@ -128,6 +128,7 @@ PARAM_ADD_WITH_CALLBACK(PARAM_FLOAT, massAdapt, &swarmdeckParam[41], &swarmdeckP
 PARAM_ADD_WITH_CALLBACK(PARAM_FLOAT, feLimit, &swarmdeckParam[42], &swarmdeckParamsChanged)
 PARAM_ADD_WITH_CALLBACK(PARAM_FLOAT, gapPredict, &swarmdeckParam[63], &swarmdeckParamsChanged)
 PARAM_ADD_WITH_CALLBACK(PARAM_FLOAT, outlierGate, &swarmdeckParam[66], &swarmdeckParamsChanged)
+PARAM_ADD_WITH_CALLBACK(PARAM_FLOAT, gapInertial, &swarmdeckParam[69], &swarmdeckParamsChanged)
 PARAM_GROUP_STOP(pos)
 
 PARAM_GROUP_START(mocap)

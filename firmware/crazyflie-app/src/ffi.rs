@@ -397,6 +397,12 @@ pub mod host {
         core::mem::take(&mut *STOP.lock().unwrap_or_else(PoisonError::into_inner))
     }
 
+    /// Takes the app's oldest event not yet taken (what `appMain` prints to the console on
+    /// the drone; the simulator scores them).
+    pub fn take_event() -> Option<swarmdeck_firmware::EventKind> {
+        super::with_app(|app| app.take_event()).flatten()
+    }
+
     /// Empties the queue and the stop request (a fresh stock firmware).
     pub fn reset() {
         QUEUE.lock().unwrap_or_else(PoisonError::into_inner).clear();

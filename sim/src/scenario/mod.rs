@@ -129,37 +129,6 @@ pub struct ScenarioConfig {
     pub world: crate::WorldConfig,
     /// How commands reach the drones.
     pub command_path: CommandPath,
-    /// A second flight computer per drone (`None`: every drone flies on its own firmware).
-    pub flight_computer: Option<FlightComputerFactory>,
-}
-
-/// Makes the flight computer of each drone of a scenario ([`crate::World::set_flight_computer`]).
-#[derive(Clone, Copy)]
-pub struct FlightComputerFactory {
-    /// A name for reports and comparisons (two factories are equal when their names are).
-    pub name: &'static str,
-    /// The flight computer of drone `i`, or `None` to leave it on its own firmware.
-    pub make: fn(usize) -> Option<Box<dyn crate::FlightComputer>>,
-}
-
-impl FlightComputerFactory {
-    /// Drone 0 flown through the C ABI of the stock firmware's app layer ([`crate::c_abi`]).
-    pub const C_ABI: Self = Self {
-        name: "c-abi",
-        make: crate::c_abi::CAbiFlightComputer::factory,
-    };
-}
-
-impl PartialEq for FlightComputerFactory {
-    fn eq(&self, other: &Self) -> bool {
-        self.name == other.name
-    }
-}
-
-impl core::fmt::Debug for FlightComputerFactory {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        write!(f, "FlightComputerFactory({})", self.name)
-    }
 }
 
 impl Default for ScenarioConfig {
@@ -173,7 +142,6 @@ impl Default for ScenarioConfig {
             params: None,
             world: crate::WorldConfig::default(),
             command_path: CommandPath::Radio,
-            flight_computer: None,
         }
     }
 }

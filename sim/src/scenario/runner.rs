@@ -41,8 +41,9 @@ pub fn run(name: ScenarioName, config: &ScenarioConfig) -> Result<ScenarioReport
 }
 
 /// [`run`], with `attach` called on the world once it is built and before the first step: the
-/// place to attach a second flight computer to its drones ([`World::set_flight_computer`],
-/// e.g. the processor-in-the-loop guest, `docs/pil.md`). The script, the scoring and the
+/// place to attach a second flight computer to its drones ([`World::set_flight_computer`]:
+/// the processor-in-the-loop guest, `docs/pil.md`, or the app through the C ABI,
+/// [`crate::c_abi::CAbiFlightComputer::attach`]). The script, the scoring and the
 /// report are those of [`run`]; the drones fly whatever their flight computers answer.
 pub fn run_with(
     name: ScenarioName,
@@ -237,13 +238,6 @@ impl Run {
             )
         });
         let mut world = World::new(wc, &spawns)?;
-        if let Some(factory) = config.flight_computer {
-            for i in 0..spawns.len() {
-                if let Some(fc) = (factory.make)(i) {
-                    world.set_flight_computer(i, Some(fc))?;
-                }
-            }
-        }
         if radio.is_some() {
             world.set_mocap_link(MocapLink::Crtp);
         }
