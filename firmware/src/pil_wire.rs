@@ -339,40 +339,6 @@ fn decode_command(r: &mut Reader<'_>) -> Result<Command, WireError> {
     })
 }
 
-/// Wire code of an event kind (0 is never used).
-fn event_code(k: &EventKind) -> u8 {
-    match k {
-        EventKind::TakeoffComplete => 1,
-        EventKind::LandingDetected => 2,
-        EventKind::CollisionDetected { .. } => 3,
-        EventKind::CollisionReactionDone => 4,
-        EventKind::SetpointTimeoutHold => 5,
-        EventKind::SetpointTimeoutLand => 6,
-        EventKind::PoseLost => 7,
-        EventKind::PoseRecovered => 8,
-        EventKind::EmergencyStop => 9,
-        EventKind::BatteryLow => 10,
-        EventKind::FailsafeCut => 11,
-    }
-}
-
-fn event_kind(code: u8, direction: Vec3) -> Option<EventKind> {
-    Some(match code {
-        1 => EventKind::TakeoffComplete,
-        2 => EventKind::LandingDetected,
-        3 => EventKind::CollisionDetected { direction },
-        4 => EventKind::CollisionReactionDone,
-        5 => EventKind::SetpointTimeoutHold,
-        6 => EventKind::SetpointTimeoutLand,
-        7 => EventKind::PoseLost,
-        8 => EventKind::PoseRecovered,
-        9 => EventKind::EmergencyStop,
-        10 => EventKind::BatteryLow,
-        11 => EventKind::FailsafeCut,
-        _ => return None,
-    })
-}
-
 impl HostFrame {
     /// A CRTP frame for `packet`; `None` when it is longer than [`CRTP_MAX`].
     pub fn crtp(packet: &[u8]) -> Option<Self> {
@@ -520,7 +486,7 @@ impl GuestFrame {
                 w.u8(n as u8);
                 for e in t.events.iter().flatten() {
                     w.u32(e.tick);
-                    w.u8(event_code(&e.kind));
+                    w.u8(e.kind.code());
                     let d = match e.kind {
                         EventKind::CollisionDetected { direction } => direction,
                         _ => Vec3::ZERO,
@@ -558,7 +524,7 @@ impl GuestFrame {
                     let tick = r.u32()?;
                     let code = r.u8()?;
                     let direction = r.vec3()?;
-                    let kind = event_kind(code, direction).ok_or(r.bad())?;
+                    let kind = EventKind::from_code(code, direction).ok_or(r.bad())?;
                     *slot = Some(Event { tick, kind });
                 }
                 Self::TickReply(t)

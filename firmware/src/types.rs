@@ -240,6 +240,43 @@ pub enum EventKind {
 }
 
 impl EventKind {
+    /// A one-byte code for wires and logs (the processor-in-the-loop frames, the Crazyflie
+    /// app's `swarmdeck.lastEvt`): 1 to 11 in declaration order, never 0 ("none").
+    pub fn code(&self) -> u8 {
+        match self {
+            Self::TakeoffComplete => 1,
+            Self::LandingDetected => 2,
+            Self::CollisionDetected { .. } => 3,
+            Self::CollisionReactionDone => 4,
+            Self::SetpointTimeoutHold => 5,
+            Self::SetpointTimeoutLand => 6,
+            Self::PoseLost => 7,
+            Self::PoseRecovered => 8,
+            Self::EmergencyStop => 9,
+            Self::BatteryLow => 10,
+            Self::FailsafeCut => 11,
+        }
+    }
+
+    /// The kind of [`code`](Self::code) `code` (`None` for 0 and unknown codes); a collision
+    /// gets `direction`, which the code does not carry.
+    pub fn from_code(code: u8, direction: Vec3) -> Option<Self> {
+        Some(match code {
+            1 => Self::TakeoffComplete,
+            2 => Self::LandingDetected,
+            3 => Self::CollisionDetected { direction },
+            4 => Self::CollisionReactionDone,
+            5 => Self::SetpointTimeoutHold,
+            6 => Self::SetpointTimeoutLand,
+            7 => Self::PoseLost,
+            8 => Self::PoseRecovered,
+            9 => Self::EmergencyStop,
+            10 => Self::BatteryLow,
+            11 => Self::FailsafeCut,
+            _ => return None,
+        })
+    }
+
     /// A short lower-case name for logs and JSON.
     pub fn name(&self) -> &'static str {
         match self {
@@ -313,4 +350,27 @@ pub struct Telemetry {
     pub position_integral_m_s: Vec3,
     /// Effective mass the position loop uses [kg] (nominal, or its estimate).
     pub mass_estimate_kg: f32,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn event_codes_round_trip_and_zero_is_none() {
+        let d = Vec3::new(0.0, 1.0, 0.0);
+        let mut seen = [false; 12];
+        for code in 0..=255u8 {
+            if let Some(kind) = EventKind::from_code(code, d) {
+                assert_eq!(kind.code(), code);
+                seen[usize::from(code)] = true;
+            }
+        }
+        assert!(!seen[0]);
+        assert!(seen[1..].iter().all(|&s| s), "{seen:?}");
+        assert_eq!(
+            EventKind::from_code(3, d),
+            Some(EventKind::CollisionDetected { direction: d })
+        );
+    }
 }

@@ -1,5 +1,5 @@
-//! The mission runtime: one task that owns the simulated swarm (or, later, the links), the
-//! radio scheduler and the swarm manager, and runs them in fixed control periods.
+//! The mission runtime: one task that owns the simulated swarm (or the real links, `real.rs`),
+//! the radio scheduler and the swarm manager, and runs them in fixed control periods.
 //!
 //! Each period (1 / [`RuntimeConfig::control_hz`] of flight time):
 //! 1. what each drone reports becomes the manager's [`Observed`] input;

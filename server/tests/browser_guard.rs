@@ -5,9 +5,9 @@
 //! another origin are refused before any handler, and the drones stay on the ground; the
 //! console's own origin and scripts without `Origin` still work.
 
-mod common;
+mod support;
 
-use common::{Answer, raw, start};
+use support::{Answer, raw, start};
 
 /// The drones' flight statuses, as the API reports them.
 fn statuses(addr: &str) -> Vec<String> {

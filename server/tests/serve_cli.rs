@@ -4,11 +4,11 @@
 //!   hold the grid is a clear start-up error instead;
 //! - `RUST_LOG=info` logs one line per HTTP request on stderr.
 
-mod common;
+mod support;
 
-use common::{request, start};
 use std::io::{BufRead, BufReader};
 use std::process::Command;
+use support::{request, start};
 
 #[test]
 fn two_hundred_default_drones_can_all_take_off() {

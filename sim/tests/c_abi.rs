@@ -1,7 +1,8 @@
 //! The drone flown through the C ABI of the stock firmware's app layer (`swarmdeck_sim::c_abi`:
 //! the app crate called as the stock stabilizer loop calls it, with the stock commander, units
 //! and power distribution around it) flies the hover and step scenarios as the native firmware
-//! does, and a unit mistake in the glue (gyro in rad/s) makes that comparison fail.
+//! does, and a unit mistake in the glue (gyro in rad/s, accelerometer in m/s²) makes that
+//! comparison fail.
 
 use std::sync::Mutex;
 
@@ -79,7 +80,11 @@ fn hover_and_step_through_the_c_abi_match_the_native_flight() {
             "{name:?}: app log counters {counters:?}, state {}",
             bytes[0]
         );
-        assert_eq!(bytes[0], 4, "{name:?}: the app reports landed");
+        assert_eq!(
+            bytes[0],
+            FlightState::Landed as u8,
+            "{name:?}: the app reports landed"
+        );
         assert_eq!(counters[1], 0, "{name:?}: no collision detected");
         assert!(
             !native.crashed,
@@ -100,42 +105,29 @@ fn hover_and_step_through_the_c_abi_match_the_native_flight() {
 }
 
 #[test]
-fn an_accelerometer_in_m_per_s2_makes_the_comparison_fail() {
+fn unit_mistakes_in_the_glue_make_the_comparison_fail() {
     let _turn = SERIAL
         .lock()
         .unwrap_or_else(std::sync::PoisonError::into_inner);
     let native = fly(ScenarioName::Hover, None);
-    let wrong = fly(
-        ScenarioName::Hover,
-        Some(UnitMistake::AccelMetresPerSecondSquared),
-    );
-    let d = deviation(&native, &wrong);
-    eprintln!(
-        "accelerometer in m/s²: max |Δp| {d:.3} m, crashed {} {:?}",
-        wrong.crashed, wrong.crash_reason
-    );
-    assert!(
-        wrong.crashed || d > TOLERANCE_M,
-        "an accelerometer 9.81× too large went unnoticed ({d:.4} m)"
-    );
-}
-
-#[test]
-fn a_gyro_in_rad_per_s_makes_the_comparison_fail() {
-    let _turn = SERIAL
-        .lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner);
-    let native = fly(ScenarioName::Hover, None);
-    let wrong = fly(ScenarioName::Hover, Some(UnitMistake::GyroRadPerSecond));
-    let d = deviation(&native, &wrong);
-    eprintln!(
-        "gyro in rad/s: max |Δp| {d:.3} m, crashed {}",
-        wrong.crashed
-    );
-    assert!(
-        wrong.crashed || d > TOLERANCE_M,
-        "a gyro 57× too small went unnoticed ({d:.4} m)"
-    );
+    for (mistake, what) in [
+        (
+            UnitMistake::AccelMetresPerSecondSquared,
+            "an accelerometer 9.81× too large",
+        ),
+        (UnitMistake::GyroRadPerSecond, "a gyro 57× too small"),
+    ] {
+        let wrong = fly(ScenarioName::Hover, Some(mistake));
+        let d = deviation(&native, &wrong);
+        eprintln!(
+            "{mistake:?}: max |Δp| {d:.3} m, crashed {} {:?}",
+            wrong.crashed, wrong.crash_reason
+        );
+        assert!(
+            wrong.crashed || d > TOLERANCE_M,
+            "{what} went unnoticed ({d:.4} m)"
+        );
+    }
 }
 
 /// A slow high-level land (6 s from 0.6 m): our force-felt landing stops the motors before the

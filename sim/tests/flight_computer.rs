@@ -80,8 +80,9 @@ fn a_pass_through_flight_computer_flies_exactly_as_the_firmware_alone() {
     assert_eq!(gt(&alone, 0).position_m, gt(&with, 0).position_m);
     assert!((gt(&with, 0).position_m.z - 0.5).abs() < 0.1);
     let seen = seen.lock().unwrap();
-    // 3.1 s at 500 Hz, one tick per call; the mocap (250 Hz) reaches about half of them.
-    assert_eq!(seen.ticks, 1550);
+    // 3.1 s of flight, one call per 500 Hz tick; the mocap (250 Hz) reaches about half of them.
+    let flown_s = 0.1 + 3.0;
+    assert_eq!(seen.ticks, (flown_s * 500.0_f64).round() as u64);
     assert!(seen.poses > 600 && seen.poses < 800, "{}", seen.poses);
     assert_eq!(seen.commands, [Command::Takeoff { height_m: 0.5 }]);
 }

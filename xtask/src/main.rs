@@ -12,8 +12,7 @@
 //! - `cargo xtask pyenv`: the Python venv the interop tests use (`target/pyenv`: cflib, mcap,
 //!   cfclient with PyQt6), as `cargo xtask test` makes it.
 //! - `cargo xtask pil [ARGS]`: processor-in-the-loop, a scenario flown by the firmware on QEMU's
-//!   emulated STM32F405 (`pil.rs`, `docs/pil.md`).
-//!
+//!   emulated STM32F405 (`pil.rs`, `docs/pil.md`); `cargo xtask pil-check`: the CI step alone.
 //! - `cargo xtask crazyflie-app`: the out-of-tree app for the stock Crazyflie firmware: the
 //!   static library with its symbol, flash and RAM checks, and `cf2.bin` when
 //!   `CRAZYFLIE_FIRMWARE_DIR` names a firmware checkout (`crazyflie_app.rs`).
@@ -250,7 +249,6 @@ fn test_steps() -> Vec<Step> {
             name: "browser tests (tests/e2e, headless Chromium)",
             action: Action::Func(browser_tests),
         },
-        // Later: fuzz smoke runs, interop with the stock Python client.
     ]
 }
 

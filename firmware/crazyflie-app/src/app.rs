@@ -32,23 +32,6 @@ const DESCENT_RATE_M_S: f32 = -0.02;
 /// from the stock estimator's `state_t` instead.
 const OWN_ESTIMATOR_TIMEOUT_STEPS: u32 = 20;
 
-/// Codes of `swarmdeck.lastEvt` (0: none yet).
-pub fn event_code(kind: &EventKind) -> u8 {
-    match kind {
-        EventKind::TakeoffComplete => 1,
-        EventKind::LandingDetected => 2,
-        EventKind::CollisionDetected { .. } => 3,
-        EventKind::CollisionReactionDone => 4,
-        EventKind::SetpointTimeoutHold => 5,
-        EventKind::SetpointTimeoutLand => 6,
-        EventKind::PoseLost => 7,
-        EventKind::PoseRecovered => 8,
-        EventKind::EmergencyStop => 9,
-        EventKind::BatteryLow => 10,
-        EventKind::FailsafeCut => 11,
-    }
-}
-
 /// What the app reports through the `swarmdeck` log group (plain values; `ffi.rs` copies them
 /// into the C-visible block).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -77,7 +60,7 @@ pub struct Report {
     pub refused: u16,
     /// Flight state (`FlightState as u8`).
     pub state: u8,
-    /// Code of the last event ([`event_code`]).
+    /// Code of the last event ([`EventKind::code`]; 0: none yet).
     pub last_event: u8,
 }
 
@@ -327,7 +310,7 @@ impl App {
             }
             _ => {}
         }
-        self.report.last_event = event_code(&kind);
+        self.report.last_event = kind.code();
         self.push_event(kind);
     }
 
@@ -538,10 +521,7 @@ mod tests {
         assert_eq!(out.floats(), [0.0; 4]);
         assert_eq!(app.firmware().state(), FlightState::Idle);
         // The commander's stop is not reported as our emergency stop.
-        assert_ne!(
-            app.report().last_event,
-            event_code(&EventKind::EmergencyStop)
-        );
+        assert_ne!(app.report().last_event, EventKind::EmergencyStop.code());
     }
 
     #[test]

@@ -75,7 +75,7 @@ fn build(reset: bool) {
     APP.busy.store(false, Ordering::Release);
 }
 
-/// An app is wanted: 1 one if there is none, 2 a fresh one.
+/// An app is wanted: 1 if there is none, 2 a fresh one.
 static REQUEST: core::sync::atomic::AtomicU8 = core::sync::atomic::AtomicU8::new(0);
 
 /// Asks for an app (`reset`: a fresh one). On the host it is built at once; on the drone the

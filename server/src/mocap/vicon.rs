@@ -1,4 +1,6 @@
-//! Vicon Tracker "UDP Object Stream" (the vendor's published protocol description): the packet parser and the receiver task.
+//! Vicon Tracker "UDP Object Stream" (the vendor's published protocol description): the packet
+//! parser and the receiver task, and the encoder `swarmdeck sim --mocap-out` publishes with
+//! (`docs/mocap-stream.md`).
 //!
 //! Packet (little-endian): `u32 FrameNumber; u8 ItemsInBlock;` then per item `u8 ItemID;
 //! u16 ItemDataSize;` and `ItemDataSize` bytes. An object item (`ItemID` 0) has at least 72

@@ -1,11 +1,16 @@
-//! What the tests that run a stock Python client against `swarmdeck sim --crtp-udp` share
-//! (`cflib_interop.rs`, `cfclient_interop.rs`): starting the simulator on a free port,
-//! running a Python script with every wait bounded, reading its JSON report. (Finding the
-//! Python is `protocol/tests/support/cflib.rs`'s.)
+//! What the tests that run the real `swarmdeck` binary share:
+//! - for the stock Python clients against `swarmdeck sim --crtp-udp` (`cflib_interop.rs`,
+//!   `cfclient_interop.rs`): starting the simulator on a free port, running a Python script
+//!   with every wait bounded, reading its JSON report (finding the Python is
+//!   `protocol/tests/support/cflib.rs`'s);
+//! - for the mission server (`serve_cli.rs`, `browser_guard.rs`): starting it on a free
+//!   loopback port and talking HTTP/1.1 to it over a plain socket, with exactly the headers a
+//!   test gives.
 
 #![allow(dead_code)] // Each test file uses part of it.
 
-use std::io::{BufRead as _, BufReader, Read as _};
+use std::io::{BufRead as _, BufReader, Read as _, Write as _};
+use std::net::TcpStream;
 use std::path::Path;
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::mpsc;
@@ -142,4 +147,90 @@ pub fn f64_at(v: &serde_json::Value, path: &[&str]) -> f64 {
     }
     x.as_f64()
         .unwrap_or_else(|| panic!("{} is not a number in {v}", path.join(".")))
+}
+
+/// Starts `swarmdeck ARGS --listen 127.0.0.1:0` (with `RUST_LOG` set to `rust_log`, and stderr
+/// piped when it is set) and returns it with its `host:port`, read from the banner's "console
+/// at" line.
+pub fn start(args: &[&str], rust_log: Option<&str>) -> (Reaper, String) {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_swarmdeck"));
+    cmd.args(args)
+        .args(["--listen", "127.0.0.1:0"])
+        .env_remove("RUST_LOG")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null());
+    if let Some(filter) = rust_log {
+        cmd.env("RUST_LOG", filter).stderr(Stdio::piped());
+    }
+    let mut child = cmd.spawn().expect("run swarmdeck");
+    let stdout = child.stdout.take().expect("piped stdout");
+    let running = Reaper(child);
+    for line in BufReader::new(stdout).lines() {
+        let line = line.expect("banner line");
+        if let Some(rest) = line.split("console at http://").nth(1) {
+            let addr = rest.split('/').next().expect("host:port").to_owned();
+            return (running, addr);
+        }
+    }
+    panic!("swarmdeck ended without printing its address");
+}
+
+/// An HTTP answer: status code, head (status line and headers) and body.
+#[derive(Debug)]
+pub struct Answer {
+    /// The status code.
+    pub status: u16,
+    /// Status line and headers.
+    pub head: String,
+    /// The body as text.
+    pub body: String,
+}
+
+/// One request with exactly `headers` (plus `Content-Length` and `Connection: close`; a `Host`
+/// header only if the test gives one).
+pub fn raw(addr: &str, method: &str, path: &str, headers: &[(&str, &str)], body: &str) -> Answer {
+    let mut s = TcpStream::connect(addr).expect("connect");
+    let mut head = format!("{method} {path} HTTP/1.1\r\n");
+    for (k, v) in headers {
+        head.push_str(&format!("{k}: {v}\r\n"));
+    }
+    head.push_str(&format!(
+        "Content-Length: {}\r\nConnection: close\r\n\r\n",
+        body.len()
+    ));
+    s.write_all(head.as_bytes()).expect("send head");
+    s.write_all(body.as_bytes()).expect("send body");
+    let mut answer = String::new();
+    if headers
+        .iter()
+        .any(|(k, _)| k.eq_ignore_ascii_case("upgrade"))
+    {
+        // An accepted upgrade keeps the connection open: read the head only.
+        let mut byte = [0u8; 1];
+        while !answer.ends_with("\r\n\r\n") && s.read(&mut byte).is_ok_and(|n| n == 1) {
+            answer.push(char::from(byte[0]));
+        }
+    } else {
+        let _ = s.read_to_string(&mut answer);
+    }
+    let status = answer
+        .split_whitespace()
+        .nth(1)
+        .and_then(|c| c.parse().ok())
+        .unwrap_or(0);
+    let (head, body) = answer
+        .split_once("\r\n\r\n")
+        .map(|(h, b)| (h.to_owned(), b.to_owned()))
+        .unwrap_or((answer.clone(), String::new()));
+    Answer { status, head, body }
+}
+
+/// A request as a script sends it: `Host` and, with a body, `Content-Type: application/json`.
+pub fn request(addr: &str, method: &str, path: &str, body: &str) -> (u16, String) {
+    let mut headers = vec![("Host", addr)];
+    if !body.is_empty() {
+        headers.push(("Content-Type", "application/json"));
+    }
+    let a = raw(addr, method, path, &headers, body);
+    (a.status, a.body)
 }
