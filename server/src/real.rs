@@ -585,9 +585,13 @@ impl RealBackend {
             },
             position_m,
             velocity_m_s: t.velocity_m_s.unwrap_or_default(),
-            attitude_wxyz: t
-                .attitude_wxyz
-                .unwrap_or([half.cos(), 0.0, 0.0, half.sin()]),
+            // Logged attitude (quaternion, or a stock drone's angles), else the mocap's yaw.
+            attitude_wxyz: t.attitude_or_angles_wxyz().unwrap_or([
+                half.cos(),
+                0.0,
+                0.0,
+                half.sin(),
+            ]),
             setpoint_m: t.setpoint_m.unwrap_or_default(),
             force_n: t.force_estimate_n.unwrap_or_default(),
             thrust_n: t.thrust_n.unwrap_or_default(),

@@ -263,6 +263,17 @@ impl Telemetry {
             None => self.logged_roll_pitch_yaw_rad,
         }
     }
+
+    /// The attitude `[w, x, y, z]`: the logged quaternion, else one made from the logged
+    /// angles (a stock drone logs `stateEstimate.roll/pitch/yaw` or `stabilizer.*` only).
+    pub fn attitude_or_angles_wxyz(&self) -> Option<[f32; 4]> {
+        self.attitude_wxyz.or_else(|| {
+            self.logged_roll_pitch_yaw_rad.map(|[r, p, y]| {
+                let q = Quat::from_euler_zyx(r, p, y);
+                [q.w, q.x, q.y, q.z]
+            })
+        })
+    }
 }
 
 /// The components received so far.

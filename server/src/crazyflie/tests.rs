@@ -684,3 +684,34 @@ fn stock_supervisor_bits_and_commands_give_the_flight_status() {
         );
     }
 }
+
+#[test]
+fn a_stock_drone_attitude_comes_from_its_logged_angles() {
+    let t = telemetry::Telemetry {
+        logged_roll_pitch_yaw_rad: Some([0.1, -0.2, 1.0]),
+        ..Default::default()
+    };
+    let q = t
+        .attitude_or_angles_wxyz()
+        .expect("an attitude from the angles");
+    let back = swarmdeck_firmware::math::Quat {
+        w: q[0],
+        x: q[1],
+        y: q[2],
+        z: q[3],
+    }
+    .to_euler_zyx();
+    for (got, want) in [back.0, back.1, back.2].into_iter().zip([0.1, -0.2, 1.0]) {
+        assert!((got - want).abs() < 1e-5, "{back:?}");
+    }
+    // A logged quaternion wins; nothing logged is nothing.
+    let with_q = telemetry::Telemetry {
+        attitude_wxyz: Some([1.0, 0.0, 0.0, 0.0]),
+        ..t
+    };
+    assert_eq!(with_q.attitude_or_angles_wxyz(), Some([1.0, 0.0, 0.0, 0.0]));
+    assert_eq!(
+        telemetry::Telemetry::default().attitude_or_angles_wxyz(),
+        None
+    );
+}
