@@ -2,7 +2,7 @@
 //!
 //! | method | path | body → answer |
 //! |---|---|---|
-//! | GET | `/api/v1/health` | `{"status":"ok","t_s":…,"drones":n}` |
+//! | GET | `/api/v1/health` | `{"status":"ok"\|"starting","not_ready":[ids],"t_s":…,"drones":n}` |
 //! | GET | `/api/v1/drones` | `[DroneState]` |
 //! | GET | `/api/v1/drones/{id}` | `DroneState` |
 //! | POST | `/api/v1/drones/{id}/commands` | `Command` → `CommandReply` |
@@ -30,7 +30,7 @@ use std::sync::Arc;
 use tower_http::trace::{DefaultMakeSpan, DefaultOnResponse, TraceLayer};
 
 use axum::body::Bytes;
-use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
+use axum::extract::ws::{CloseFrame, Message, WebSocket, WebSocketUpgrade, close_code};
 use axum::extract::{DefaultBodyLimit, Path, Query, Request, State};
 use axum::http::{HeaderMap, StatusCode, header};
 use axum::middleware::{self, Next};
@@ -47,6 +47,10 @@ use tokio::sync::broadcast::error::RecvError;
 use crate::request_guard::RequestPolicy;
 use crate::runtime::{Hub, Pace, SimFault};
 use crate::web_assets::WebSource;
+
+/// Messages of one WebSocket client waiting for an answer (and answers waiting to be sent)
+/// at most; one more closes the client (policy violation, with the reason).
+pub const CLIENT_QUEUE: usize = 64;
 
 /// What the routes share.
 #[derive(Clone)]
@@ -284,10 +288,19 @@ fn serde_urlencoded_token(query: &str) -> Option<String> {
     q.0.token
 }
 
+/// `status` is `"starting"` until every drone is ready to fly (seen by the motion capture
+/// and reachable over its link), then `"ok"`: a script that waits for `"ok"` can take off at
+/// once. Lock-stepped servers (time moves only on `POST /sim/step`, so nothing is seen before
+/// the first step) and replays answer `"ok"` at once; `not_ready` lists the drones waiting.
 async fn health(State(state): State<AppState>) -> impl IntoResponse {
     let snap = state.hub.snapshot.borrow().clone();
+    let not_ready = &snap.not_ready;
+    let waits =
+        matches!(state.hub.pace, Pace::RealTime { .. }) && state.hub.replay_status().is_none();
+    let starting = waits && (snap.drones.is_empty() || !not_ready.is_empty());
     Json(serde_json::json!({
-        "status": "ok",
+        "status": if starting { "starting" } else { "ok" },
+        "not_ready": not_ready,
         "version": env!("CARGO_PKG_VERSION"),
         "t_s": snap.t_s,
         "drones": snap.drones.len(),
@@ -455,8 +468,23 @@ async fn client(socket: WebSocket, hub: Hub) {
     if tx.send(Message::Text(hello.into())).await.is_err() {
         return;
     }
+    // One worker per client answers its messages in order, from a bounded queue: a client
+    // that sends faster than the runtime answers is closed, not given unbounded memory.
     // Replies go through their own queue so a command never waits behind telemetry.
-    let (reply_tx, mut reply_rx) = tokio::sync::mpsc::channel::<String>(32);
+    let (reply_tx, mut reply_rx) = tokio::sync::mpsc::channel::<String>(CLIENT_QUEUE);
+    let (work_tx, mut work_rx) = tokio::sync::mpsc::channel::<String>(CLIENT_QUEUE);
+    let worker_hub = hub.clone();
+    let worker = tokio::spawn(async move {
+        while let Some(text) = work_rx.recv().await {
+            let reply = answer(&worker_hub, &text).await;
+            let Ok(json) = serde_json::to_string(&reply) else {
+                continue;
+            };
+            if reply_tx.send(json).await.is_err() {
+                break;
+            }
+        }
+    });
     loop {
         tokio::select! {
             frame = telemetry.recv() => match frame {
@@ -478,24 +506,30 @@ async fn client(socket: WebSocket, hub: Hub) {
                 Err(RecvError::Lagged(_)) => continue,
                 Err(RecvError::Closed) => break,
             },
-            reply = reply_rx.recv() => {
-                if let Some(json) = reply
-                    && tx.send(Message::Text(json.into())).await.is_err()
-                {
-                    break;
+            reply = reply_rx.recv() => match reply {
+                Some(json) => {
+                    if tx.send(Message::Text(json.into())).await.is_err() {
+                        break;
+                    }
                 }
-            }
+                // The worker is gone (it never ends while the client is open).
+                None => break,
+            },
             msg = rx.next() => match msg {
                 Some(Ok(Message::Text(text))) => {
-                    let hub = hub.clone();
-                    let reply_tx = reply_tx.clone();
-                    let text = text.to_string();
-                    tokio::spawn(async move {
-                        let reply = answer(&hub, &text).await;
-                        if let Ok(json) = serde_json::to_string(&reply) {
-                            let _ = reply_tx.send(json).await;
-                        }
-                    });
+                    if work_tx.try_send(text.to_string()).is_err() {
+                        let _ = tx
+                            .send(Message::Close(Some(CloseFrame {
+                                code: close_code::POLICY,
+                                reason: format!(
+                                    "more than {CLIENT_QUEUE} messages waiting for an answer: \
+                                     read the replies before sending more"
+                                )
+                                .into(),
+                            })))
+                            .await;
+                        break;
+                    }
                 }
                 Some(Ok(Message::Binary(_))) => {
                     let reply = ServerMessage::Reply {
@@ -514,6 +548,8 @@ async fn client(socket: WebSocket, hub: Hub) {
             },
         }
     }
+    // Messages still queued are not answered: the client is gone.
+    worker.abort();
 }
 
 /// The answer to one client message.

@@ -80,7 +80,7 @@ pub fn document() -> String {
         },
         "security": [{"token": []}],
         "paths": {
-            "/health": {"get": {"summary": "liveness", "security": [], "responses": {"200": {"description": "ok"}}}},
+            "/health": {"get": {"summary": "liveness and readiness: status is starting until every drone is seen by the mocap and reachable (real-time servers), then ok", "security": [], "responses": {"200": {"description": "{status: ok|starting, not_ready: [drone ids], version, t_s, drones, pace}"}}}},
             "/drones": {"get": {"summary": "state of every drone", "responses": ok(json!({"type": "array", "items": {"$ref": "#/components/schemas/DroneState"}}), "drones")}},
             "/drones/{id}": {"get": {"summary": "state of one drone", "parameters": [drone_id.clone()], "responses": ok(json!({"$ref": "#/components/schemas/DroneState"}), "drone")}},
             "/drones/{id}/commands": {"post": {"summary": "command one drone", "parameters": [drone_id],

@@ -248,6 +248,9 @@ pub struct Snapshot {
     pub t_s: f64,
     /// Every drone.
     pub drones: Vec<DroneState>,
+    /// Drones not ready to take off (no pose or no link), as the swarm manager last saw them
+    /// (what `GET /health` reports: once it is empty, a take-off is not refused for that).
+    pub not_ready: Vec<u32>,
 }
 
 /// What the runtime shares with the API.
@@ -1031,6 +1034,7 @@ impl Runtime {
         let snap = Snapshot {
             t_s: self.t_s,
             drones: self.states.clone(),
+            not_ready: self.manager.not_ready(),
         };
         self.snapshot.send_replace(Arc::new(snap));
     }

@@ -2,6 +2,7 @@
 //! - the defaults fly what they spawn: with no geofence configured it grows around the spawn
 //!   grid, so "take off all" is accepted for any swarm size; a configured geofence that cannot
 //!   hold the grid is a clear start-up error instead;
+//! - a script that waits for `/api/v1/health` to say ok can take off at once;
 //! - `RUST_LOG=info` logs one line per HTTP request on stderr.
 
 mod support;
@@ -15,25 +16,27 @@ fn two_hundred_default_drones_can_all_take_off() {
     let (_server, addr) = start(&["--drones", "200"], None);
     let (status, scene) = request(&addr, "GET", "/api/v1/scene", "");
     assert_eq!(status, 200, "{scene}");
-    // Right after start the mocap may not have seen every drone yet (a 409 that says so):
-    // retry that one refusal until a deadline; any other answer counts.
+    // A script waits for the health check to say ok; then its first take-off works.
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(20);
-    let (status, body) = loop {
-        let (status, body) = request(
-            &addr,
-            "POST",
-            "/api/v1/swarm/commands",
-            r#"{"type":"takeoff"}"#,
-        );
-        if status == 409
-            && body.contains("mocap does not see")
-            && std::time::Instant::now() < deadline
-        {
-            std::thread::sleep(std::time::Duration::from_millis(100));
-            continue;
+    loop {
+        let (status, health) = request(&addr, "GET", "/api/v1/health", "");
+        assert_eq!(status, 200, "{health}");
+        if health.contains(r#""status":"ok""#) {
+            break;
         }
-        break (status, body);
-    };
+        assert!(health.contains(r#""status":"starting""#), "{health}");
+        assert!(
+            std::time::Instant::now() < deadline,
+            "never ready: {health}"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let (status, body) = request(
+        &addr,
+        "POST",
+        "/api/v1/swarm/commands",
+        r#"{"type":"takeoff"}"#,
+    );
     assert!(
         (200..300).contains(&status),
         "take off all: {status} {body} (scene {scene})"

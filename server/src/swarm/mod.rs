@@ -238,6 +238,16 @@ impl SwarmManager {
         self.drones.iter().position(|d| d.id == id)
     }
 
+    /// Drones a take-off would refuse for want of a pose or a link, as the manager last
+    /// observed them (a drone never observed counts as not ready).
+    pub fn not_ready(&self) -> Vec<u32> {
+        self.drones
+            .iter()
+            .filter(|d| !(d.seen && d.last.mocap_ok && d.last.link_ok))
+            .map(|d| d.id)
+            .collect()
+    }
+
     /// Ids, in index order.
     pub fn ids(&self) -> Vec<u32> {
         self.drones.iter().map(|d| d.id).collect()
