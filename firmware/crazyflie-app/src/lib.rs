@@ -91,7 +91,7 @@ mod tests {
             core::mem::size_of::<crate::ffi::LogBlock>(),
             (18 * 4 + 4 * 2 + 2_usize).next_multiple_of(4)
         );
-        // The names the simulated drone serves (firmware/src/crtp/log.rs) are all here.
+        // The names the simulated drone serves (firmware/src/crtp/log_vars.rs) are all here.
         for name in [
             "fex", "fey", "fez", "spx", "spy", "spz", "pdx", "pdy", "pdz", "state", "m1", "m2",
             "m3", "m4", "thrust", "mass", "poseAge",

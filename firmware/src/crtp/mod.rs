@@ -49,6 +49,7 @@
 //! reset.
 
 mod log;
+mod log_vars;
 mod param;
 mod queue;
 
