@@ -111,11 +111,17 @@ impl Default for RuntimeConfig {
 /// link or mocap loss, show at the default level).
 fn log_event(event: &Event) {
     let drone = event.drone.map_or(-1, i64::from);
-    let kind = format!("{:?}", event.kind);
+    // `?` formats the kind only when the line is written.
     match event.severity {
-        Severity::Info => tracing::info!(t_s = event.t_s, drone, kind, "{}", event.message),
-        Severity::Warning => tracing::warn!(t_s = event.t_s, drone, kind, "{}", event.message),
-        Severity::Error => tracing::error!(t_s = event.t_s, drone, kind, "{}", event.message),
+        Severity::Info => {
+            tracing::info!(t_s = event.t_s, drone, kind = ?event.kind, "{}", event.message)
+        }
+        Severity::Warning => {
+            tracing::warn!(t_s = event.t_s, drone, kind = ?event.kind, "{}", event.message)
+        }
+        Severity::Error => {
+            tracing::error!(t_s = event.t_s, drone, kind = ?event.kind, "{}", event.message)
+        }
     }
 }
 

@@ -256,16 +256,15 @@ impl StockCommander {
             self.tell_state(state);
             return;
         };
-        let mut sp = Setpoint {
-            mode: swarmdeck_crazyflie_app::abi::SetpointMode {
+        let mut sp = pva_setpoint(
+            swarmdeck_crazyflie_app::abi::SetpointMode {
                 yaw: MODE_ABS,
                 ..abs_mode()
             },
-            ..Setpoint::default()
-        };
-        (sp.position.x, sp.position.y, sp.position.z) = (p.x, p.y, p.z);
-        (sp.velocity.x, sp.velocity.y, sp.velocity.z) = (v.x, v.y, v.z);
-        (sp.acceleration.x, sp.acceleration.y, sp.acceleration.z) = (a.x, a.y, a.z);
+            p,
+            v,
+            a,
+        );
         sp.attitude.yaw = yaw.to_degrees();
         self.set(sp, 1, t);
     }
@@ -283,19 +282,35 @@ impl StockCommander {
     }
 }
 
-/// A full-state setpoint as the stock generic-setpoint decoder makes it (in SI already: the
-/// wire's mm, mm/s, mm/s² and mrad/s are undone by the protocol crate).
-fn full_state_setpoint(p: Vec3, v: Vec3, a: Vec3, q_xyzw: [f32; 4], rate_rad_s: Vec3) -> Setpoint {
+/// A setpoint of `mode` with position [m], velocity [m/s] and acceleration [m/s²] (world).
+fn pva_setpoint(
+    mode: swarmdeck_crazyflie_app::abi::SetpointMode,
+    p: Vec3,
+    v: Vec3,
+    a: Vec3,
+) -> Setpoint {
     let mut sp = Setpoint {
-        mode: swarmdeck_crazyflie_app::abi::SetpointMode {
-            quat: MODE_ABS,
-            ..abs_mode()
-        },
+        mode,
         ..Setpoint::default()
     };
     (sp.position.x, sp.position.y, sp.position.z) = (p.x, p.y, p.z);
     (sp.velocity.x, sp.velocity.y, sp.velocity.z) = (v.x, v.y, v.z);
     (sp.acceleration.x, sp.acceleration.y, sp.acceleration.z) = (a.x, a.y, a.z);
+    sp
+}
+
+/// A full-state setpoint as the stock generic-setpoint decoder makes it (in SI already: the
+/// wire's mm, mm/s, mm/s² and mrad/s are undone by the protocol crate).
+fn full_state_setpoint(p: Vec3, v: Vec3, a: Vec3, q_xyzw: [f32; 4], rate_rad_s: Vec3) -> Setpoint {
+    let mut sp = pva_setpoint(
+        swarmdeck_crazyflie_app::abi::SetpointMode {
+            quat: MODE_ABS,
+            ..abs_mode()
+        },
+        p,
+        v,
+        a,
+    );
     sp.attitude_quaternion = Quaternion {
         x: q_xyzw[0],
         y: q_xyzw[1],

@@ -1,7 +1,6 @@
 //! A second flight computer attached to a simulated drone (`World::set_flight_computer`): it
 //! gets what the drone's own firmware gets, and its output, not the firmware's, flies the drone.
 
-#[allow(dead_code, reason = "each test binary uses part of the shared helpers")]
 mod common;
 
 use common::{gt, world};

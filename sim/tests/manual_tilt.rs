@@ -7,12 +7,15 @@
 //! `cargo test --release -p swarmdeck-sim --test manual_tilt -- --ignored --nocapture`); the
 //! regression test at the end runs by default.
 
+mod common;
+
+use common::hovering_drone;
 use swarmdeck_firmware::math::Vec3;
 use swarmdeck_firmware::{Command, FlightState};
 use swarmdeck_sim::scenario::{
     Controller, ScenarioConfig, ScenarioName, ScenarioReport, StickIntegrator, smooth_sticks,
 };
-use swarmdeck_sim::{DroneSpawn, World, WorldConfig};
+use swarmdeck_sim::{World, WorldConfig};
 
 fn fly(name: ScenarioName, seed: u64, drones: usize, controller: Controller) -> ScenarioReport {
     swarmdeck_sim::scenario::run(
@@ -57,18 +60,7 @@ fn instrumented_manual(seed: u64, dropouts: bool) -> Peak {
         wc.mocap.dropout_rate_hz = 0.0;
     }
     let params = Controller::Full.params();
-    let mut w = World::new(wc, &[DroneSpawn::on_ground(0.0, 0.0).with_params(params)])
-        .expect("valid world");
-    w.run_for(0.5);
-    w.command(0, Command::Takeoff { height_m: 0.6 })
-        .expect("take-off accepted");
-    for _ in 0..1000 {
-        w.run_for(0.01);
-        if w.firmware(0).map(|f| f.state()) == Some(FlightState::Flying) {
-            break;
-        }
-    }
-    w.run_for(2.0);
+    let mut w = hovering_drone(wc, params);
     let mut stick = StickIntegrator::new(Vec3::new(0.0, 0.0, 1.0), 0.0);
     stick.bounds_m.0.z = 0.3;
     let t0 = w.time_s();
@@ -154,18 +146,7 @@ fn forced_dropout_peak_deg(gap_predict: bool, gap_inertial: bool, occlude_s: f64
     if !gap_inertial {
         params.pos_gap_inertial = 0.0;
     }
-    let mut w = World::new(wc, &[DroneSpawn::on_ground(0.0, 0.0).with_params(params)])
-        .expect("valid world");
-    w.run_for(0.5);
-    w.command(0, Command::Takeoff { height_m: 0.6 })
-        .expect("take-off accepted");
-    for _ in 0..1000 {
-        w.run_for(0.01);
-        if w.firmware(0).map(|f| f.state()) == Some(FlightState::Flying) {
-            break;
-        }
-    }
-    w.run_for(2.0);
+    let mut w = hovering_drone(wc, params);
     let mut stick = StickIntegrator::new(Vec3::new(0.0, 0.0, 1.0), 0.0);
     stick.bounds_m.0.z = 0.3;
     let t0 = w.time_s();

@@ -9,10 +9,13 @@
 //! poses came back. With the inertial predictor (`pos.gapInertial`) the filter is fed the
 //! position dead-reckoned from the accelerometer through the gap instead.
 
+mod common;
+
+use common::hovering_drone;
 use swarmdeck_firmware::math::Vec3;
 use swarmdeck_firmware::{Command, FlightState, Params, Setpoint};
+use swarmdeck_sim::WorldConfig;
 use swarmdeck_sim::scenario::Controller;
-use swarmdeck_sim::{DroneSpawn, World, WorldConfig};
 
 /// How the measurement filter is fed through the gap.
 #[derive(Clone, Copy, Debug)]
@@ -37,18 +40,7 @@ fn step_overshoot_m(gap: Gap, dark_s: f64) -> f64 {
     if let Gap::Extrapolated = gap {
         params.pos_gap_inertial = 0.0;
     }
-    let mut w = World::new(wc, &[DroneSpawn::on_ground(0.0, 0.0).with_params(params)])
-        .expect("valid world");
-    w.run_for(0.5);
-    w.command(0, Command::Takeoff { height_m: 0.6 })
-        .expect("take-off accepted");
-    for _ in 0..1000 {
-        w.run_for(0.01);
-        if w.firmware(0).map(|f| f.state()) == Some(FlightState::Flying) {
-            break;
-        }
-    }
-    w.run_for(2.0);
+    let mut w = hovering_drone(wc, params);
     let start = w.ground_truth(0).expect("drone 0").position_m;
     let target = Vec3::new(start.x + 1.0, start.y, 0.6);
     let steps_per_stream = (w.dt_s().recip() / 50.0).round() as u64;
